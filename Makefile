@@ -1,0 +1,41 @@
+# The two commands the README starts with:  make repro  (main job)  and  make test  (tests).
+# Both set up everything on a fresh machine: a local venv with the CPU build of torch first
+# (a plain `pip install torch` would pull a multi-GB CUDA build), then the project.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(CURDIR)/$(VENV)/bin
+export PATH := $(BIN):$(PATH)
+PROFILE ?=
+
+.PHONY: venv repro test lint bench clean-venv
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet -e ".[dev]"
+	touch $@
+
+# `make repro PROFILE=paper` first copies profiles/paper.yaml over params.yaml.
+repro: venv
+	@if [ -n "$(PROFILE)" ]; then cp profiles/$(PROFILE).yaml params.yaml; fi
+	dvc repro
+	@echo "Report: reports/index.html"
+
+test: venv
+	ruff check .
+	ruff format --check .
+	mypy
+	pytest
+
+lint: venv
+	ruff check . && ruff format --check . && mypy
+
+bench: venv
+	python benchmarks/throughput.py
+	python benchmarks/stage_times.py
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,306 @@
+"""Data types that flow between stages, and their plain-file formats.
+
+Rollouts are an npz of flat step arrays plus an episode index; queries and labels are tables.
+Segments are k-step windows of an episode. An episode that *terminated* (crash, landing, goal) is
+extended by absorbing steps: they carry mask 0, reward 0 for every reward model and the oracle, and
+let segments cross the end of an episode. Without them a Bradley-Terry model cannot tell dying
+early from living on (the preference of two equal-length segments does not change if a constant is
+added to every step), which is what makes learned rewards teach crashing or hovering.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from prefpipe.io import atomic_path
+
+LABEL_COLUMNS = ("query_id", "pref_a", "pref_b", "source")
+
+
+class DataError(ValueError):
+    """An artifact on disk is missing fields or does not match what the stage expects."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode's steps; the building block of :class:`Rollouts`."""
+
+    obs: np.ndarray
+    """``[T, obs_dim]`` float32: observations the policy acted on."""
+    act: np.ndarray
+    """``[T, act_dim]`` float32: actions taken (clipped to the action space)."""
+    env_reward: np.ndarray
+    """``[T]`` float32: the environment's reward R_beta for each step."""
+    features: np.ndarray
+    """``[T, F]`` float32: the task's per-step features."""
+    terminated: bool
+    """True if the episode ended in a terminal state (absorbing steps may follow)."""
+
+    def __post_init__(self) -> None:
+        t = len(self.env_reward)
+        if t < 1:
+            raise DataError("an episode needs at least one step")
+        for name in ("obs", "act", "features"):
+            if len(getattr(self, name)) != t:
+                raise DataError(
+                    f"episode field {name} has {len(getattr(self, name))} steps, env_reward has {t}"
+                )
+
+
+@dataclass(frozen=True)
+class Rollouts:
+    """Many episodes, stored flat: steps of episode e are ``start[e] : start[e] + length[e]``."""
+
+    obs: np.ndarray
+    """``[N, obs_dim]`` float32."""
+    act: np.ndarray
+    """``[N, act_dim]`` float32."""
+    env_reward: np.ndarray
+    """``[N]`` float32."""
+    features: np.ndarray
+    """``[N, F]`` float32."""
+    start: np.ndarray
+    """``[E]`` int64: index of each episode's first step."""
+    length: np.ndarray
+    """``[E]`` int64: steps in each episode."""
+    terminated: np.ndarray
+    """``[E]`` bool."""
+    feature_names: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.env_reward)
+        for name in ("obs", "act", "features"):
+            if len(getattr(self, name)) != n:
+                raise DataError(
+                    f"rollouts field {name} has {len(getattr(self, name))} rows, env_reward has {n}"
+                )
+        if not (len(self.start) == len(self.length) == len(self.terminated)):
+            raise DataError("rollouts episode index fields have different lengths")
+        if len(self.length) and int(self.length.sum()) != n:
+            raise DataError(f"episode lengths sum to {int(self.length.sum())}, not {n} steps")
+        if self.features.shape[1] != len(self.feature_names):
+            raise DataError(
+                f"features have {self.features.shape[1]} columns, {len(self.feature_names)} names"
+            )
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.length)
+
+    @property
+    def input_dim(self) -> int:
+        """Width of a reward model's input (observation and action)."""
+        return self.obs.shape[1] + self.act.shape[1]
+
+    @classmethod
+    def from_episodes(cls, episodes: Sequence[Episode], feature_names: Sequence[str]) -> Rollouts:
+        if not episodes:
+            raise DataError("no episodes")
+        lengths = np.array([len(e.env_reward) for e in episodes], dtype=np.int64)
+        return cls(
+            obs=np.concatenate([e.obs for e in episodes]).astype(np.float32),
+            act=np.concatenate([e.act for e in episodes]).astype(np.float32),
+            env_reward=np.concatenate([e.env_reward for e in episodes]).astype(np.float32),
+            features=np.concatenate([e.features for e in episodes]).astype(np.float32),
+            start=np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64),
+            length=lengths,
+            terminated=np.array([e.terminated for e in episodes], dtype=bool),
+            feature_names=tuple(feature_names),
+        )
+
+    def episode(self, e: int) -> Episode:
+        s = slice(int(self.start[e]), int(self.start[e] + self.length[e]))
+        return Episode(
+            self.obs[s], self.act[s], self.env_reward[s], self.features[s], bool(self.terminated[e])
+        )
+
+    def save(self, path: Path) -> None:
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(
+                f,
+                obs=self.obs,
+                act=self.act,
+                env_reward=self.env_reward,
+                features=self.features,
+                start=self.start,
+                length=self.length,
+                terminated=self.terminated,
+                feature_names=np.array(self.feature_names, dtype=str),
+            )
+
+    @classmethod
+    def load(cls, path: Path) -> Rollouts:
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                fields = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as err:
+            raise DataError(f"{path}: not a readable rollouts npz ({err})") from None
+        expected = {
+            "obs",
+            "act",
+            "env_reward",
+            "features",
+            "start",
+            "length",
+            "terminated",
+            "feature_names",
+        }
+        missing = sorted(expected - set(fields))
+        if missing:
+            raise DataError(f"{path}: rollouts npz lacks field {missing[0]!r}")
+        names = tuple(str(n) for n in fields.pop("feature_names"))
+        try:
+            return cls(**fields, feature_names=names)
+        except DataError as err:
+            raise DataError(f"{path}: {err}") from None
+
+
+# --- Segments -----------------------------------------------------------------------------
+
+
+def segment_windows(rollouts: Rollouts, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """All k-step windows of all episodes, as ``(episode, start)`` arrays.
+
+    A window lies inside its episode, or, for a terminated episode, may run past its end into
+    absorbing steps as long as it holds at least one real step. Truncated episodes (time limit)
+    only give windows inside them, since the episode did not really end there.
+    """
+    eps, starts = [], []
+    for e in range(rollouts.n_episodes):
+        length = int(rollouts.length[e])
+        n = length if rollouts.terminated[e] else length - k + 1
+        if n > 0:
+            eps.append(np.full(n, e, dtype=np.int64))
+            starts.append(np.arange(n, dtype=np.int64))
+    if not eps:
+        raise DataError(f"no episode holds a window of {k} steps; lower segment_length")
+    return np.concatenate(eps), np.concatenate(starts)
+
+
+def sample_segments(
+    rollouts: Rollouts, k: int, n: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` windows drawn uniformly at random (with replacement) from :func:`segment_windows`."""
+    eps, starts = segment_windows(rollouts, k)
+    pick = rng.integers(0, len(eps), size=n)
+    return eps[pick], starts[pick]
+
+
+@dataclass(frozen=True)
+class Segments:
+    """A batch of k-step segments gathered from rollouts."""
+
+    obs_act: np.ndarray
+    """``[Q, k, obs_dim + act_dim]`` float32; absorbing steps are zeros."""
+    mask: np.ndarray
+    """``[Q, k]`` float32: 1 for a real step, 0 for an absorbing one."""
+    env_reward: np.ndarray
+    """``[Q, k]`` float32; 0 on absorbing steps."""
+    features: np.ndarray
+    """``[Q, k, F]`` float32; zeros on absorbing steps."""
+
+    @classmethod
+    def gather(cls, rollouts: Rollouts, episode: np.ndarray, start: np.ndarray, k: int) -> Segments:
+        if np.any(episode < 0) or np.any(episode >= rollouts.n_episodes):
+            raise DataError(f"segment episode index out of range [0, {rollouts.n_episodes})")
+        offs = start[:, None] + np.arange(k)[None, :]
+        length = rollouts.length[episode][:, None]
+        mask = offs < length
+        if np.any(start < 0) or np.any(start >= rollouts.length[episode]):
+            raise DataError("segment start lies outside its episode")
+        idx = rollouts.start[episode][:, None] + np.minimum(offs, length - 1)
+        obs_act = np.concatenate([rollouts.obs[idx], rollouts.act[idx]], axis=-1)
+        m = mask.astype(np.float32)
+        return cls(
+            obs_act=(obs_act * m[..., None]).astype(np.float32),
+            mask=m,
+            env_reward=(rollouts.env_reward[idx] * m).astype(np.float32),
+            features=(rollouts.features[idx] * m[..., None]).astype(np.float32),
+        )
+
+    def __len__(self) -> int:
+        return len(self.mask)
+
+
+# --- Queries and labels -------------------------------------------------------------------
+
+
+def make_queries(
+    rollouts: Rollouts,
+    k: int,
+    n_queries: int,
+    rounds: int,
+    rng: np.random.Generator,
+    first_id: int = 0,
+) -> pd.DataFrame:
+    """Pairs of uniformly random segments, numbered and split into rounds.
+
+    Returns:
+        A table with columns query_id, round, episode_a, start_a, episode_b, start_b.
+    """
+    ep, st = sample_segments(rollouts, k, 2 * n_queries, rng)
+    ids = np.arange(first_id, first_id + n_queries, dtype=np.int64)
+    return pd.DataFrame(
+        {
+            "query_id": ids,
+            "round": (np.arange(n_queries) * rounds // n_queries).astype(np.int64),
+            "episode_a": ep[0::2],
+            "start_a": st[0::2],
+            "episode_b": ep[1::2],
+            "start_b": st[1::2],
+        }
+    )
+
+
+def query_segments(rollouts: Rollouts, queries: pd.DataFrame, k: int) -> tuple[Segments, Segments]:
+    """The two segments of every query, in table order."""
+    return (
+        Segments.gather(
+            rollouts, queries["episode_a"].to_numpy(), queries["start_a"].to_numpy(), k
+        ),
+        Segments.gather(
+            rollouts, queries["episode_b"].to_numpy(), queries["start_b"].to_numpy(), k
+        ),
+    )
+
+
+def write_table(df: pd.DataFrame, path: Path) -> None:
+    """Writes a table as parquet or CSV (by suffix), atomically."""
+    with atomic_path(path) as tmp:
+        if path.suffix == ".parquet":
+            df.to_parquet(tmp, index=False)
+        else:
+            df.to_csv(tmp, index=False)
+
+
+def read_table(path: Path, required: Sequence[str]) -> pd.DataFrame:
+    """Reads a parquet or CSV table and checks that it holds the required columns."""
+    try:
+        df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except Exception as err:  # pyarrow and pandas raise many types for a damaged file
+        raise DataError(f"{path}: not a readable table ({type(err).__name__}: {err})") from None
+    missing = [c for c in required if c not in df.columns]
+    if missing:
+        raise DataError(f"{path}: missing column {missing[0]!r}")
+    return df
+
+
+def join_labels(queries: pd.DataFrame, labels: pd.DataFrame, labels_path: Path) -> pd.DataFrame:
+    """Queries that have a label, with the label's columns, in query order."""
+    unknown = sorted(set(labels["query_id"]) - set(queries["query_id"]))
+    if unknown:
+        row = int(np.flatnonzero(labels["query_id"].to_numpy() == unknown[0])[0]) + 2
+        raise DataError(f"{labels_path}: row {row}: query_id {unknown[0]} is not in the queries")
+    prefs = labels[["pref_a", "pref_b"]].to_numpy(dtype=float)
+    bad = np.flatnonzero(~np.isin(prefs, (0.0, 0.5, 1.0)).all(axis=1) | (prefs.sum(axis=1) > 1))
+    if len(bad):
+        raise DataError(
+            f"{labels_path}: row {int(bad[0]) + 2}: pref_a/pref_b = "
+            f"{tuple(prefs[bad[0]])} is not (1,0), (0,1), (0.5,0.5) or (0,0)"
+        )
+    return queries.merge(labels, on="query_id", how="inner", validate="one_to_one")

@@ -1,0 +1,58 @@
+"""Atomic writes: a killed stage leaves no half-written output that looks whole."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+
+@contextmanager
+def atomic_path(path: Path | str) -> Iterator[Path]:
+    """Yields a temporary path next to ``path``; renames it onto ``path`` only on success.
+
+    Works for files and directories: whatever the caller creates at the yielded path replaces
+    ``path`` in one rename at the end. On an exception nothing at ``path`` is touched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    tmp.unlink()
+    try:
+        yield tmp
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    finally:
+        if tmp.is_dir():
+            shutil.rmtree(tmp, ignore_errors=True)
+        elif tmp.exists():
+            tmp.unlink()
+
+
+def write_json(obj: Any, path: Path | str) -> None:
+    """Writes ``obj`` as indented JSON, atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def write_tsv(rows: list[dict[str, Any]], path: Path | str) -> None:
+    """Writes rows of equal keys as a TSV (DVC plots read it), atomically."""
+    with atomic_path(path) as tmp:
+        if not rows:
+            tmp.write_text("")
+            return
+        keys = list(rows[0])
+        lines = ["\t".join(keys)] + ["\t".join(_fmt(r[k]) for k in keys) for r in rows]
+        tmp.write_text("\n".join(lines) + "\n")
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)

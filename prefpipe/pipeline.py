@@ -1,0 +1,474 @@
+"""One function per pipeline stage: what each DVC stage computes, given params and paths.
+
+The stage files in ``stages/`` only parse options, call one of these and time it. Every random
+choice takes its seed from params, so the same params give the same artifacts.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from prefpipe.config import Omega, Params, TaskConfig
+from prefpipe.data import (
+    LABEL_COLUMNS,
+    DataError,
+    Episode,
+    Rollouts,
+    join_labels,
+    make_queries,
+    query_segments,
+    read_table,
+    write_table,
+)
+from prefpipe.io import write_json, write_tsv
+from prefpipe.oracle import SyntheticOracle
+from prefpipe.reward_model import RewardEnsemble, fit_reward_model
+from prefpipe.tasks import Task, get_task
+from prefpipe.training import (
+    PreferenceLearner,
+    collect_episodes,
+    load_policy,
+    make_ppo,
+    make_venv,
+    save_policy,
+    set_single_thread,
+    train_with_preferences,
+)
+from prefpipe.wrappers import (
+    EnvReward,
+    LearnedReward,
+    RewardFn,
+    Scalarized,
+    episode_returns,
+)
+
+QUERY_COLUMNS = ("query_id", "round", "episode_a", "start_a", "episode_b", "start_b")
+POLICY_FILE = "policy.zip"
+REWARD_BETA_FILE = "reward_beta.pt"
+REWARD_HUMAN_FILE = "reward_human.pt"
+
+
+def _new_model(params: Params, input_dim: int, seed: int) -> RewardEnsemble:
+    rm = params.reward_model
+    return RewardEnsemble(input_dim, rm.hidden, rm.ensemble_size, seed=seed)
+
+
+def _input_dim(task: Task, cfg: TaskConfig) -> int:
+    env = task.make_env(cfg.env_kwargs)
+    try:
+        obs_dim = int(np.prod(env.observation_space.shape or ()))
+        act_dim = int(np.prod(env.action_space.shape or ()))
+    finally:
+        env.close()
+    return obs_dim + act_dim
+
+
+def oracle_for(task: Task, params: Params, *, baseline: bool) -> SyntheticOracle:
+    """The 0%-error heuristic on R_beta (``baseline``) or the simulated human on R_H."""
+    cfg = params.task_config(task.name)
+    if baseline:
+        return SyntheticOracle(task, preference_weight=0.0, error_rate=0.0, tie_threshold=0.0)
+    return SyntheticOracle(
+        task,
+        preference_weight=cfg.preference_weight,
+        error_rate=params.label.error_rate,
+        tie_threshold=cfg.tie_threshold,
+    )
+
+
+# --- 1. train_baseline --------------------------------------------------------------------
+
+
+def train_baseline(
+    params: Params,
+    task_name: str,
+    out_dir: Path,
+    curve_path: Path,
+    progress: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """PPO on R_beta, or on R^_beta learned online from a 0%-error oracle on R_beta.
+
+    Writes ``policy.zip`` (and ``reward_beta.pt`` when estimated) into ``out_dir``.
+    """
+    set_single_thread()
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    seed = params.baseline.seed
+    rng = np.random.default_rng(seed)
+    learner: PreferenceLearner | None = None
+    reward_fn: RewardFn | None = None
+    if params.baseline.reward == "estimated":
+        r_beta = _new_model(params, _input_dim(task, cfg), seed)
+        learner = PreferenceLearner(
+            r_beta, oracle_for(task, params, baseline=True), params.reward_model, cfg.segment_length
+        )
+        reward_fn = LearnedReward(r_beta)
+    venv, rec = make_venv(task, cfg, seed, oracle_weight=cfg.preference_weight)
+    model = make_ppo(venv, cfg.ppo, seed)
+    model.reward_fn, model.recorder = reward_fn, rec
+    fit_info: dict[str, Any] = {}
+    if learner is not None:
+        # Step 1 of the paper when only a heuristic exists: label segments of the initial
+        # (random) policy's rollouts, fit R^_beta, then alternate PPO and refits.
+        n0 = params.baseline.initial_queries
+        collect_episodes(model, venv, rec, min_steps=n0 * cfg.segment_length)
+        learner.query(rec.recent_rollouts(), n0, rng)
+        learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
+        rec.curve.clear()
+        rec.num_steps = 0
+    timing = train_with_preferences(
+        model, rec, cfg.baseline_steps, learner, params.baseline.online, rng, progress
+    )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    save_policy(model, venv, out_dir / POLICY_FILE)
+    if learner is not None:
+        learner.model.save(out_dir / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
+        write_tsv(learner.history, out_dir / "reward_fits.tsv")
+        fit_info = {
+            "queries": learner.n_queries,
+            **{f"final_{k}": v for k, v in learner.history[-1].items() if k != "step"},
+        }
+    write_tsv(_curve_rows(rec.curve), curve_path)
+    return {
+        "steps": int(model.num_timesteps),
+        **timing,
+        **_tail_stats(rec.curve),
+        "reward_model": fit_info,
+    }
+
+
+def _curve_rows(curve: list[dict[str, float]]) -> list[dict[str, float]]:
+    keys = ("step", "env_return", "oracle_return", "metric", "length")
+    return [{k: c[k] for k in keys} for c in curve]
+
+
+def _tail_stats(curve: list[dict[str, float]], n: int = 50) -> dict[str, float]:
+    tail = curve[-n:]
+    if not tail:
+        return {}
+    return {
+        f"last{n}_{k}": float(np.mean([c[k] for c in tail]))
+        for k in ("env_return", "metric", "length")
+    }
+
+
+# --- 2. sample_rollouts -------------------------------------------------------------------
+
+
+def run_policy(
+    task: Task, cfg: TaskConfig, policy_path: Path, episodes: int, seed: int, deterministic: bool
+) -> list[Episode]:
+    """Episodes of a saved policy, one env, episode i reset with seed ``seed + i``."""
+    set_single_thread()
+    venv, rec = make_venv(task, cfg, seed, n_envs=1)
+    model = load_policy(policy_path, venv)
+    out: list[Episode] = []
+    for i in range(episodes):
+        venv.seed(seed + i)
+        obs = venv.reset()
+        while len(rec.episodes) == len(out):
+            action, _ = model.predict(np.asarray(obs), deterministic=deterministic)
+            obs, _, _, _ = venv.step(action)
+        out.append(rec.episodes[-1])
+    venv.close()
+    return out
+
+
+def sample_rollouts(
+    params: Params, task_name: str, policy_path: Path, out_path: Path
+) -> dict[str, Any]:
+    """Step 2: a dataset of pi_beta's episodes with the features oracle and metric need."""
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    r = params.rollouts
+    eps = run_policy(task, cfg, policy_path, r.episodes, r.seed, r.deterministic)
+    rollouts = Rollouts.from_episodes(eps, task.feature_names)
+    rollouts.save(out_path)
+    return {
+        "episodes": rollouts.n_episodes,
+        "steps": len(rollouts.env_reward),
+        "mean_length": float(rollouts.length.mean()),
+        "terminated": float(rollouts.terminated.mean()),
+    }
+
+
+# --- 3. make_queries ----------------------------------------------------------------------
+
+
+def build_queries(
+    params: Params, task_name: str, rollouts_path: Path, out_path: Path
+) -> dict[str, Any]:
+    """Step 3: uniformly random segment pairs with stable ids, split into rounds."""
+    cfg = params.task_config(task_name)
+    q = params.queries
+    rollouts = Rollouts.load(rollouts_path)
+    table = make_queries(
+        rollouts, cfg.segment_length, q.n_queries, q.rounds, np.random.default_rng(q.seed)
+    )
+    write_table(table, out_path)
+    return {"queries": len(table), "rounds": q.rounds}
+
+
+def load_queries(path: Path) -> pd.DataFrame:
+    return read_table(path, QUERY_COLUMNS)
+
+
+# --- 4. label -----------------------------------------------------------------------------
+
+
+def label_queries(
+    params: Params, task_name: str, rollouts_path: Path, queries_path: Path, out_path: Path
+) -> dict[str, Any]:
+    """Step 4: the synthetic oracle's answers (R_H = R_beta + w R_p, with errors and ties)."""
+    if params.label.source != "oracle":
+        raise DataError(
+            f"label.source = {params.label.source!r}: human labels need the MTurk "
+            "import, which is not part of this build yet"
+        )
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    rollouts = Rollouts.load(rollouts_path)
+    queries = load_queries(queries_path)
+    a, b = query_segments(rollouts, queries, cfg.segment_length)
+    oracle = oracle_for(task, params, baseline=False)
+    labels = oracle.label(a, b, np.random.default_rng(params.label.seed))
+    table = pd.DataFrame(
+        {
+            "query_id": queries["query_id"],
+            "pref_a": labels[:, 0],
+            "pref_b": labels[:, 1],
+            "source": "oracle",
+            "return_a": oracle.returns(a),
+            "return_b": oracle.returns(b),
+        }
+    )
+    write_table(table, out_path)
+    return {
+        "labels": len(table),
+        "ties": int((labels[:, 0] == 0.5).sum()),
+        "prefer_a": float((labels[:, 0] == 1).mean()),
+    }
+
+
+def load_labelled(
+    params: Params, task_name: str, rollouts_path: Path, queries_path: Path, labels_path: Path
+) -> tuple[Rollouts, pd.DataFrame]:
+    rollouts = Rollouts.load(rollouts_path)
+    queries = load_queries(queries_path)
+    labels = read_table(labels_path, LABEL_COLUMNS)
+    return rollouts, join_labels(queries, labels, labels_path)
+
+
+# --- 5. fit_reward ------------------------------------------------------------------------
+
+
+def fit_human_reward(
+    params: Params,
+    task_name: str,
+    rollouts_path: Path,
+    queries_path: Path,
+    labels_path: Path,
+    out_path: Path,
+) -> dict[str, Any]:
+    """Step 5: R^_H, an ensemble of tanh MLPs fitted with the Bradley-Terry loss."""
+    set_single_thread()
+    cfg = params.task_config(task_name)
+    rollouts, joined = load_labelled(params, task_name, rollouts_path, queries_path, labels_path)
+    a, b = query_segments(rollouts, joined, cfg.segment_length)
+    labels = joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32)
+    model = _new_model(params, rollouts.input_dim, params.reward_model.seed)
+    res = fit_reward_model(
+        model,
+        a,
+        b,
+        labels,
+        params.reward_model,
+        np.random.default_rng(params.reward_model.seed),
+        epochs=params.reward_model.epochs,
+    )
+    model.save(out_path, meta={"task": task_name, "kind": "human", "queries": len(labels)})
+    return {
+        "queries": len(labels),
+        "train_accuracy": res.train_accuracy,
+        "val_accuracy": res.val_accuracy,
+        "n_val": res.n_val,
+        "train_loss": res.train_loss,
+        **reward_sign_stats(model, rollouts),
+    }
+
+
+def reward_sign_stats(model: RewardEnsemble, rollouts: Rollouts) -> dict[str, float]:
+    """How a learned reward would pay living on vs. ending an episode.
+
+    The per-step mean of R^ on real steps, against 0 for absorbing steps: a clearly negative mean
+    teaches ending episodes early (crashing), a clearly positive one teaches stalling (hovering).
+    """
+    r = model.predict(np.concatenate([rollouts.obs, rollouts.act], axis=1))
+    return {"reward_mean": float(r.mean()), "reward_positive_share": float((r > 0).mean())}
+
+
+# --- 6. sweep -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepItem:
+    task: str
+    omega: Omega
+    seed: int
+
+
+def train_sweep_policy(
+    params: Params,
+    item: SweepItem,
+    baseline_dir: Path,
+    reward_human: Path,
+    rollouts_path: Path,
+    queries_path: Path,
+    labels_path: Path,
+    out_dir: Path,
+    curve_path: Path,
+    progress: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Step 6: PPO bootstrapped from pi_beta on Omega_beta R^_beta + Omega_H R^_H.
+
+    With the synthetic oracle and Omega_H > 0, new queries are cut from this policy's own
+    rollouts and R^_H is refitted as it trains (``sweep.online``).
+    """
+    set_single_thread()
+    task = get_task(item.task)
+    cfg = params.task_config(item.task)
+    rng = np.random.default_rng([item.seed, round(item.omega.human * 1e6)])
+    r_human = RewardEnsemble.load(reward_human)
+    baseline_fn = baseline_reward_fn(params, item.task, baseline_dir)
+    reward_fn = Scalarized(item.omega.beta, item.omega.human, baseline_fn, LearnedReward(r_human))
+    venv, rec = make_venv(task, cfg, seed=item.seed, oracle_weight=cfg.preference_weight)
+    model = load_policy(baseline_dir / POLICY_FILE, venv)
+    model.reward_fn, model.recorder = reward_fn, rec
+    model.set_random_seed(item.seed)
+    learner = None
+    online = params.sweep.online
+    if params.label.source == "oracle" and online.enabled and item.omega.human > 0:
+        learner = PreferenceLearner(
+            r_human,
+            oracle_for(task, params, baseline=False),
+            params.reward_model,
+            cfg.segment_length,
+        )
+        rollouts, joined = load_labelled(
+            params, item.task, rollouts_path, queries_path, labels_path
+        )
+        a, b = query_segments(rollouts, joined, cfg.segment_length)
+        learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
+    timing = train_with_preferences(model, rec, cfg.sweep_steps, learner, online, rng, progress)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    save_policy(model, venv, out_dir / POLICY_FILE)
+    r_human.save(out_dir / REWARD_HUMAN_FILE, meta={"task": item.task, "kind": "human"})
+    write_tsv(_curve_rows(rec.curve), curve_path)
+    return {
+        "steps": cfg.sweep_steps,
+        **timing,
+        **_tail_stats(rec.curve),
+        "queries": learner.n_queries if learner else 0,
+    }
+
+
+def baseline_reward_fn(params: Params, task_name: str, baseline_dir: Path) -> RewardFn:
+    """R^_beta when the baseline learned one, else the env reward scaled to R^'s range."""
+    path = baseline_dir / REWARD_BETA_FILE
+    if params.baseline.reward == "estimated":
+        return LearnedReward(RewardEnsemble.load(path))
+    return EnvReward(params.task_config(task_name).env_reward_scale)
+
+
+# --- 7. evaluate --------------------------------------------------------------------------
+
+
+def evaluate_policy(
+    params: Params,
+    item: SweepItem,
+    policy_dir: Path,
+    baseline_dir: Path,
+    recording_path: Path | None,
+) -> dict[str, Any]:
+    """Step 7: fixed-seed episodes; true, oracle and learned returns, the metric, outcomes."""
+    from prefpipe.recording import record_episodes
+
+    task = get_task(item.task)
+    cfg = params.task_config(item.task)
+    ev = params.evaluate
+    eps = run_policy(task, cfg, policy_dir / POLICY_FILE, ev.episodes, ev.seed, ev.deterministic)
+    r_human = RewardEnsemble.load(policy_dir / REWARD_HUMAN_FILE)
+    r_beta = baseline_reward_fn(params, item.task, baseline_dir)
+    per_ep = []
+    learned: list[dict[str, np.ndarray]] = []
+    for ep in eps:
+        row = episode_returns(task, ep, cfg.preference_weight)
+        rh = LearnedReward(r_human)(ep.obs, ep.act, ep.env_reward)
+        rb = r_beta(ep.obs, ep.act, ep.env_reward)
+        row["learned_human_return"] = float(rh.sum())
+        row["learned_baseline_return"] = float(rb.sum())
+        learned.append({"learned_human_reward": rh, "learned_baseline_reward": rb})
+        per_ep.append(row)
+    df = pd.DataFrame(per_ep)
+    result: dict[str, Any] = {f"{c}_mean": float(df[c].mean()) for c in df.columns}
+    result.update(
+        {f"{c}_std": float(df[c].std(ddof=0)) for c in ("env_return", "oracle_return", "metric")}
+    )
+    # The metric pooled over all evaluation steps, as the paper's ratio of time steps.
+    result["metric"] = task.metric(np.concatenate([ep.features for ep in eps]))
+    result["episodes"] = len(eps)
+    result["omega_beta"], result["omega_human"], result["seed"] = (
+        item.omega.beta,
+        item.omega.human,
+        item.seed,
+    )
+    if recording_path is not None and ev.record_episodes:
+        n = ev.record_episodes
+        record_episodes(
+            task,
+            eps[:n],
+            recording_path,
+            f"{item.task}-wH{item.omega.human}-s{item.seed}",
+            learned[:n],
+        )
+    return result
+
+
+def sweep_item(task: str, omega_beta: float, omega_human: float, seed: int) -> SweepItem:
+    """A validated sweep item from CLI values (an Omega whose parts do not sum to 1 fails)."""
+    from prefpipe.config import ParamsError
+
+    try:
+        omega = Omega(omega_beta, omega_human)
+    except ParamsError as err:
+        raise ParamsError(f"--omega-beta/--omega-human: {err}") from None
+    return SweepItem(task, omega, seed)
+
+
+def timed(fn: Callable[..., dict[str, Any]], *args: Any, **kwargs: Any) -> dict[str, Any]:
+    """Runs one stage function and adds its wall time."""
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    out["wall_seconds"] = round(time.perf_counter() - t0, 2)
+    return out
+
+
+def write_stage_metrics(metrics: dict[str, Any], path: Path) -> None:
+    write_json(_finite(metrics), path)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj

@@ -1,0 +1,73 @@
+"""LunarLander-v3 (continuous): the oracle prefers approaching the pad from the right.
+
+The paper (Sec. V-B) states the preference ("land from the right") and the metric ("the ratio of
+time-steps when the ship is approaching landing from the right to all time-steps") but not R_p.
+Our definitions, in observation units (``obs[0]`` is x with the pad centre at 0, ``obs[3]`` is the
+vertical velocity, ``obs[6:8]`` the leg contacts):
+
+- *approaching from the right* at step t: x_t > 0 and no leg touches the ground;
+- metric r_p: the share of all steps that are approaching from the right (paper: 54.6% for the
+  baseline, 81.6% at Omega_H = 1);
+- R_p(s_t) = -vy_t * [approaching from the right]: descending on the right pays, in proportion to
+  the height lost there. Why not a constant bonus per step on the right: the oracle itself would
+  then prefer hovering on the right until the time limit over landing (the hovering failure the
+  preference literature reports on this task). With the descent-weighted term, the total R_p of an
+  episode is bounded by the height (about 60 in these units for a full descent, comparable to the
+  +100 of a landing), and hovering earns nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from prefpipe.tasks.base import Task
+
+_X, _Y, _VX, _VY, _LEG1, _LEG2 = range(6)
+
+
+class LunarTask(Task):
+    name = "lunar"
+    env_id = "LunarLander-v3"
+    env_kwargs: Mapping[str, Any] = {"continuous": True}
+    feature_names = ("x", "y", "vx", "vy", "leg_left", "leg_right")
+    metric_name = "steps approaching from the right"
+    metric_unit = "%"
+
+    def features(self, obs: np.ndarray, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
+        return np.asarray(obs[:, [0, 1, 2, 3, 6, 7]], dtype=np.float32)
+
+    @staticmethod
+    def approaching_right(features: np.ndarray) -> np.ndarray:
+        in_flight = (features[..., _LEG1] < 0.5) & (features[..., _LEG2] < 0.5)
+        return (features[..., _X] > 0) & in_flight
+
+    def preference_reward(self, features: np.ndarray) -> np.ndarray:
+        return (-features[..., _VY] * self.approaching_right(features)).astype(np.float32)
+
+    def metric(self, features: np.ndarray) -> float:
+        if len(features) == 0:
+            return float("nan")
+        return float(100.0 * np.mean(self.approaching_right(features)))
+
+    def episode_stats(
+        self, features: np.ndarray, env_rewards: np.ndarray, terminated: bool
+    ) -> dict[str, float]:
+        # LunarLander sets the last reward to exactly +100 (at rest) or -100 (crash / off screen).
+        last = float(env_rewards[-1]) if len(env_rewards) else 0.0
+        landed = terminated and last == 100.0
+        crashed = terminated and last == -100.0
+        return {
+            "length": float(len(env_rewards)),
+            "success": float(landed),
+            "crash": float(crashed),
+            "timeout": float(not terminated),
+        }
+
+    def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
+        return {"lander": features[:, [_X, _Y]]}
+
+
+TASK = LunarTask()

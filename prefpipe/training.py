@@ -1,0 +1,306 @@
+"""PPO training: the baseline pi_beta and the Omega policies bootstrapped from it.
+
+Both use one loop (:func:`train_with_preferences`), the paper's steps top to bottom: train PPO for
+a while on the current reward, cut uniformly random segment pairs from the latest rollouts, ask
+the oracle, refit the reward model, repeat until the step budget is spent.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.utils import obs_as_tensor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+
+from prefpipe.config import OnlineConfig, PPOConfig, RewardModelConfig, TaskConfig
+from prefpipe.data import Rollouts, Segments, make_queries, query_segments
+from prefpipe.oracle import PreferenceSource
+from prefpipe.reward_model import FitResult, RewardEnsemble, fit_reward_model
+from prefpipe.tasks import Task
+from prefpipe.wrappers import RecordingVecEnv, RewardFn
+
+log = logging.getLogger(__name__)
+
+
+def set_single_thread() -> None:
+    """One torch thread: measured fastest on 2 cores for these small nets."""
+    torch.set_num_threads(1)
+
+
+def make_venv(
+    task: Task,
+    cfg: TaskConfig,
+    seed: int,
+    n_envs: int | None = None,
+    oracle_weight: float = 1.0,
+) -> tuple[VecEnv, RecordingVecEnv]:
+    """Builds ``n_envs`` Monitor-wrapped envs in one process, wrapped for reward and recording.
+
+    Returns:
+        The env to hand PPO (VecNormalize on top if the task asks for it) and the recording
+        wrapper inside it.
+    """
+    n = n_envs or cfg.ppo.n_envs
+
+    def factory(i: int) -> Callable[[], Any]:
+        def make() -> Any:
+            env = Monitor(task.make_env(cfg.env_kwargs))
+            env.reset(seed=seed * 1000 + i)
+            env.action_space.seed(seed * 1000 + i)
+            return env
+
+        return make
+
+    dummy = DummyVecEnv([factory(i) for i in range(n)])
+    dummy.seed(seed)
+    rec = RecordingVecEnv(dummy, task, oracle_weight=oracle_weight, keep_steps=cfg.ppo.n_steps)
+    venv: VecEnv = rec
+    if cfg.ppo.normalize_obs:
+        venv = VecNormalize(rec, norm_obs=True, norm_reward=False)
+    return venv, rec
+
+
+class RelabelingPPO(PPO):
+    """SB3 PPO that trains on ``reward_fn`` instead of the env reward.
+
+    After each rollout is collected, the rewards of all its steps are recomputed in one batched
+    call from the recorder's raw observations and actions, and returns and advantages are
+    recomputed. SB3's timeout bootstrap (gamma * V(terminal obs), added to the reward of a
+    truncated step) is kept: the buffer's reward minus the env reward is exactly that term.
+    """
+
+    reward_fn: RewardFn | None = None
+    recorder: RecordingVecEnv | None = None
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "reward_fn", "recorder"]
+
+    def collect_rollouts(self, env: VecEnv, callback: Any, rollout_buffer: Any,
+                         n_rollout_steps: int) -> bool:
+        ok = super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        if not ok or self.reward_fn is None:
+            return ok
+        assert self.recorder is not None, "RelabelingPPO needs its recorder"
+        obs, act, env_r = self.recorder.last_steps(n_rollout_steps)
+        t, n = env_r.shape
+        new_r = self.reward_fn(obs.reshape(t * n, -1), act.reshape(t * n, -1), env_r.reshape(-1))
+        rollout_buffer.rewards += np.asarray(new_r, dtype=np.float32).reshape(t, n) - env_r
+        with torch.no_grad():
+            values = self.policy.predict_values(obs_as_tensor(self._last_obs, self.device))
+        rollout_buffer.compute_returns_and_advantage(
+            last_values=values, dones=self._last_episode_starts
+        )
+        return True
+
+
+def make_ppo(venv: VecEnv, ppo: PPOConfig, seed: int) -> RelabelingPPO:
+    """SB3 PPO with the task's hyperparameters (actor and critic 128-128 by default, paper V-A)."""
+    return RelabelingPPO(
+        "MlpPolicy",
+        venv,
+        n_steps=ppo.n_steps,
+        batch_size=ppo.batch_size,
+        n_epochs=ppo.n_epochs,
+        learning_rate=ppo.learning_rate,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        ent_coef=ppo.ent_coef,
+        clip_range=ppo.clip_range,
+        policy_kwargs={"net_arch": list(ppo.net_arch)},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+@dataclass
+class PreferenceLearner:
+    """The reward model being learned online, its labelled queries and its fit history."""
+
+    model: RewardEnsemble
+    source: PreferenceSource
+    config: RewardModelConfig
+    k: int
+    seg_a: list[Segments] = field(default_factory=list)
+    seg_b: list[Segments] = field(default_factory=list)
+    labels: list[np.ndarray] = field(default_factory=list)
+    history: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def n_queries(self) -> int:
+        return sum(len(lab) for lab in self.labels)
+
+    def add(self, seg_a: Segments, seg_b: Segments, labels: np.ndarray) -> None:
+        self.seg_a.append(seg_a)
+        self.seg_b.append(seg_b)
+        self.labels.append(labels)
+
+    def query(self, rollouts: Rollouts, n: int, rng: np.random.Generator) -> None:
+        """Cuts ``n`` random segment pairs from ``rollouts`` and labels them."""
+        q = make_queries(rollouts, self.k, n, 1, rng)
+        a, b = query_segments(rollouts, q, self.k)
+        self.add(a, b, self.source.label(a, b, rng))
+
+    def fit(self, rng: np.random.Generator, epochs: int, normalize: bool, step: int) -> FitResult:
+        a = _cat(self.seg_a)
+        b = _cat(self.seg_b)
+        res = fit_reward_model(
+            self.model,
+            a,
+            b,
+            np.concatenate(self.labels),
+            self.config,
+            rng,
+            epochs=epochs,
+            normalize=normalize,
+        )
+        self.history.append(
+            {
+                "step": float(step),
+                "queries": float(self.n_queries),
+                "train_accuracy": res.train_accuracy,
+                "val_accuracy": res.val_accuracy,
+                "loss": res.train_loss,
+            }
+        )
+        return res
+
+
+def _cat(segs: list[Segments]) -> Segments:
+    return Segments(
+        *(
+            np.concatenate([getattr(s, f) for s in segs])
+            for f in ("obs_act", "mask", "env_reward", "features")
+        )
+    )
+
+
+def collect_episodes(
+    model: PPO,
+    venv: VecEnv,
+    rec: RecordingVecEnv,
+    min_steps: int,
+    deterministic: bool = False,
+) -> None:
+    """Steps ``venv`` with ``model``'s policy until ``rec`` has recorded ``min_steps`` steps of
+    finished episodes (no learning)."""
+    obs = venv.reset()
+    have = sum(len(e.env_reward) for e in rec.episodes)
+    target = have + min_steps
+    while sum(len(e.env_reward) for e in rec.episodes) < target:
+        action, _ = model.predict(np.asarray(obs), deterministic=deterministic)
+        obs, _, _, _ = venv.step(action)
+
+
+def train_with_preferences(
+    model: PPO,
+    rec: RecordingVecEnv,
+    total_steps: int,
+    learner: PreferenceLearner | None,
+    online: OnlineConfig,
+    rng: np.random.Generator,
+    progress: Callable[[str], None] = print,
+) -> dict[str, float]:
+    """Trains ``model`` for ``total_steps``, refitting ``learner`` online if it is given.
+
+    Every ``online.update_every_steps`` steps, ``online.queries_per_update`` new queries are cut
+    from the latest finished episodes, labelled by the learner's source and the reward model is
+    warm-start refitted, until ``online.max_queries`` queries exist.
+
+    Returns:
+        Timing figures: seconds spent in PPO and in reward fitting.
+    """
+    t_ppo = t_fit = 0.0
+    start = model.num_timesteps
+    done = 0
+    online_on = learner is not None and online.enabled
+    # PPO learns in whole rollouts of n_steps * n_envs, so chunks (and the budget) round up.
+    chunk = online.update_every_steps if online_on else max(total_steps // 10, 1)
+    while done < total_steps:
+        n = min(chunk, total_steps - done)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=n, reset_num_timesteps=False, progress_bar=False)
+        t_ppo += time.perf_counter() - t0
+        done = model.num_timesteps - start
+        curve = rec.curve[-20:]
+        msg = f"  step {done:>8d}/{total_steps}"
+        if curve:
+            msg += (
+                f"  env_return {np.mean([c['env_return'] for c in curve]):8.1f}"
+                f"  metric {np.mean([c['metric'] for c in curve]):6.2f}"
+                f"  len {np.mean([c['length'] for c in curve]):6.0f}"
+            )
+        if learner and online_on and learner.n_queries < online.max_queries and rec.episodes:
+            t0 = time.perf_counter()
+            n_new = min(online.queries_per_update, online.max_queries - learner.n_queries)
+            learner.query(rec.recent_rollouts(), n_new, rng)
+            res = learner.fit(rng, learner.config.refit_epochs, normalize=False, step=done)
+            t_fit += time.perf_counter() - t0
+            msg += f"  queries {learner.n_queries}  val_acc {res.val_accuracy:.2f}"
+        progress(msg)
+    return {"ppo_seconds": t_ppo, "fit_seconds": t_fit}
+
+
+def save_policy(model: PPO, venv: VecEnv, path: Path) -> None:
+    """Saves the SB3 zip; with VecNormalize its statistics go into ``<path>.vecnormalize.npz``."""
+    from prefpipe.io import atomic_path
+
+    with atomic_path(path) as tmp:
+        model.save(tmp.with_suffix(".zip"))
+        tmp.with_suffix(".zip").rename(tmp)
+    norm = _find_vecnormalize(venv)
+    stats_path = vecnormalize_path(path)
+    if norm is not None:
+        rms = _obs_rms(norm)
+        with atomic_path(stats_path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, mean=rms.mean, var=rms.var, count=rms.count)
+
+
+def _obs_rms(norm: VecNormalize) -> RunningMeanStd:
+    rms = norm.obs_rms
+    if not isinstance(rms, RunningMeanStd):
+        raise TypeError("prefpipe supports VecNormalize on Box observations only")
+    return rms
+
+
+def vecnormalize_path(policy_path: Path) -> Path:
+    return policy_path.with_name(policy_path.stem + ".vecnormalize.npz")
+
+
+def _find_vecnormalize(venv: VecEnv) -> VecNormalize | None:
+    while isinstance(venv, VecEnv):
+        if isinstance(venv, VecNormalize):
+            return venv
+        venv = getattr(venv, "venv", None)  # type: ignore[assignment]
+    return None
+
+
+def load_policy(path: Path, venv: VecEnv) -> RelabelingPPO:
+    """Loads an SB3 zip onto ``venv`` (and restores VecNormalize statistics if saved)."""
+    from prefpipe.data import DataError
+
+    try:
+        model = RelabelingPPO.load(path, env=venv, device="cpu")
+    except FileNotFoundError:
+        raise DataError(f"{path}: policy file not found") from None
+    except Exception as err:  # SB3 raises many types for a damaged zip
+        raise DataError(
+            f"{path}: not a readable SB3 policy ({type(err).__name__}: {err})"
+        ) from None
+    norm = _find_vecnormalize(venv)
+    stats = vecnormalize_path(path)
+    if norm is not None and stats.exists():
+        rms = _obs_rms(norm)
+        with np.load(stats, allow_pickle=False) as z:
+            rms.mean, rms.var, rms.count = z["mean"], z["var"], float(z["count"])
+    return model

@@ -1,0 +1,194 @@
+"""Rewards PPO can train on, and the VecEnv wrapper that records what PPO sees.
+
+The recorder sits between the Monitor-wrapped envs and PPO (inside VecNormalize, when used, so
+reward models and task features see raw observations). It records every step (observation,
+action, env reward, task features) into per-env episodes, which the online query loop cuts
+segments from, and keeps a learning curve of finished episodes: true env return, oracle return,
+task metric. The learned reward itself is computed once per rollout, batched over all its steps,
+by :class:`prefpipe.training.RelabelingPPO`: one ensemble forward pass of 16k rows instead of
+1,000 small ones, which is what keeps the wrapper's cost under 5% of PPO's.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from prefpipe.data import Episode, Rollouts
+from prefpipe.reward_model import RewardEnsemble
+from prefpipe.tasks import Task
+
+
+class RewardFn(Protocol):
+    """Reward for a batch of steps ``[B]`` from observations, actions and env rewards."""
+
+    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class EnvReward:
+    """The env's own reward R_beta, scaled."""
+
+    scale: float = 1.0
+
+    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
+        return self.scale * env_reward
+
+
+@dataclass(frozen=True)
+class LearnedReward:
+    """A reward model R^(s, a) in [-1, 1]."""
+
+    model: RewardEnsemble
+
+    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
+        return self.model.predict(np.concatenate([obs, act], axis=1))
+
+
+@dataclass(frozen=True)
+class Scalarized:
+    """Omega_beta * baseline + Omega_H * human; terms with weight 0 are not computed."""
+
+    omega_beta: float
+    omega_human: float
+    baseline: RewardFn
+    human: RewardFn
+
+    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
+        r = np.zeros(len(obs), dtype=np.float32)
+        if self.omega_beta:
+            r += self.omega_beta * self.baseline(obs, act, env_reward)
+        if self.omega_human:
+            r += self.omega_human * self.human(obs, act, env_reward)
+        return r
+
+
+class RecordingVecEnv(VecEnvWrapper):
+    """Records every step and keeps a learning curve; the reward passes through unchanged.
+
+    Steps are stored as whole batches (one append per vector step, not per env), which is what
+    keeps this wrapper off the PPO hot path. :meth:`last_steps` hands the latest rollout's raw
+    observations, actions and env rewards to :class:`prefpipe.training.RelabelingPPO`, which
+    computes the learned reward for the whole rollout in one batched call.
+
+    Args:
+        venv: the vectorized env (Monitor-wrapped inside, so ``info['episode']`` still gives
+            the true env return).
+        task: gives the per-step features.
+        oracle_weight: weight of R_p in the oracle return logged in the learning curve.
+        keep_episodes: how many finished episodes to keep for query sampling.
+        keep_steps: vector steps of history to keep for relabelling (at least PPO's n_steps).
+    """
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        task: Task,
+        oracle_weight: float = 1.0,
+        keep_episodes: int = 200,
+        keep_steps: int = 1,
+    ):
+        super().__init__(venv)
+        self.task = task
+        self.oracle_weight = oracle_weight
+        self.keep_steps = keep_steps
+        self.episodes: deque[Episode] = deque(maxlen=keep_episodes)
+        self.curve: list[dict[str, float]] = []
+        self.num_steps = 0
+        self._last_obs: np.ndarray | None = None
+        self._actions: np.ndarray | None = None
+        self._clear()
+
+    def _clear(self) -> None:
+        # Ring buffers of whole vector steps, [capacity, n_envs, ...]; they double when an
+        # episode outgrows them. Global step t lives in slot t % capacity.
+        self._cap = 0
+        self._bufs: list[np.ndarray] = []
+        self._now = 0  # global index of the next vector step
+        self._ep_start = np.zeros(self.num_envs, dtype=np.int64)
+
+    def _store(self, fields: tuple[np.ndarray, ...]) -> None:
+        if not self._bufs:
+            self._cap = max(1024, 2 * self.keep_steps)
+            self._bufs = [np.zeros((self._cap, *f.shape), dtype=np.float32) for f in fields]
+        oldest = min(int(self._ep_start.min()), self._now - self.keep_steps)
+        if self._now - oldest >= self._cap:
+            self._grow(oldest)
+        slot = self._now % self._cap
+        for buf, f in zip(self._bufs, fields, strict=True):
+            buf[slot] = f
+        self._now += 1
+
+    def _grow(self, oldest: int) -> None:
+        idx = np.arange(oldest, self._now) % self._cap
+        new_cap = 2 * self._cap
+        new_bufs = []
+        for buf in self._bufs:
+            nb = np.zeros((new_cap, *buf.shape[1:]), dtype=np.float32)
+            nb[np.arange(oldest, self._now) % new_cap] = buf[idx]
+            new_bufs.append(nb)
+        self._cap, self._bufs = new_cap, new_bufs
+
+    def reset(self) -> Any:
+        obs = self.venv.reset()
+        self._last_obs = np.asarray(obs, dtype=np.float32)
+        self._clear()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=np.float32)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        obs, env_rewards, dones, infos = self.venv.step_wait()
+        assert self._last_obs is not None and self._actions is not None, "step before reset"
+        # Copied into the ring buffer before SB3 adds its timeout bootstrap to ``env_rewards``.
+        self._store(
+            (self._last_obs, self._actions, env_rewards, self.task.features(self._last_obs, infos))
+        )
+        self.num_steps += self.num_envs
+        for i in np.flatnonzero(dones):
+            self._finish(int(i), terminated=not infos[i].get("TimeLimit.truncated", False))
+        self._last_obs = np.asarray(obs, dtype=np.float32)
+        return obs, env_rewards, dones, infos
+
+    def _finish(self, i: int, terminated: bool) -> None:
+        idx = np.arange(int(self._ep_start[i]), self._now) % self._cap
+        obs, act, rew, feats = (buf[idx, i] for buf in self._bufs)
+        self._ep_start[i] = self._now
+        ep = Episode(obs, act, rew, feats, terminated=terminated)
+        self.episodes.append(ep)
+        self.curve.append(
+            {"step": float(self.num_steps), **episode_returns(self.task, ep, self.oracle_weight)}
+        )
+
+    def last_steps(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Raw observations, actions and env rewards of the last ``n`` vector steps,
+        shaped ``[n, n_envs, ...]``."""
+        if n > min(self._now, self.keep_steps):
+            raise ValueError(
+                f"asked for {n} steps; {self._now} recorded, keep_steps {self.keep_steps}"
+            )
+        idx = np.arange(self._now - n, self._now) % self._cap
+        return self._bufs[0][idx], self._bufs[1][idx], self._bufs[2][idx]
+
+    def recent_rollouts(self, n: int | None = None) -> Rollouts:
+        """The last ``n`` finished episodes (all kept ones by default) as :class:`Rollouts`."""
+        eps: Sequence[Episode] = list(self.episodes)[-n:] if n else list(self.episodes)
+        return Rollouts.from_episodes(eps, self.task.feature_names)
+
+
+def episode_returns(task: Task, ep: Episode, oracle_weight: float) -> dict[str, float]:
+    """True env return, oracle R_H return, metric and outcome of one episode."""
+    r_p = task.preference_reward(ep.features)
+    return {
+        "env_return": float(ep.env_reward.sum()),
+        "oracle_return": float(ep.env_reward.sum() + oracle_weight * r_p.sum()),
+        "metric": task.metric(ep.features),
+        **task.episode_stats(ep.features, ep.env_reward, ep.terminated),
+    }

@@ -1,0 +1,1 @@
+"""DVC stage commands: thin Typer apps over :mod:`prefpipe.pipeline`."""

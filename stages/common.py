@@ -1,0 +1,60 @@
+"""What every stage command shares: the params option, clean errors, metrics with timing."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from prefpipe.config import Params, ParamsError, load_params
+from prefpipe.data import DataError
+from prefpipe.pipeline import timed, write_stage_metrics
+
+ParamsOpt = Annotated[
+    Path, typer.Option("--params", exists=True, dir_okay=False, help="params.yaml to read")
+]
+TaskOpt = Annotated[str, typer.Option("--task", help="Task name, as listed in params 'tasks'")]
+InFile = Annotated[Path, typer.Option(exists=True, dir_okay=False)]
+InDir = Annotated[Path, typer.Option(exists=True, file_okay=False)]
+OutPath = Annotated[Path, typer.Option()]
+
+
+@contextmanager
+def stage_errors() -> Iterator[None]:
+    """Turns a bad params value, input file or model into one message and exit code 2."""
+    try:
+        yield
+    except (ParamsError, DataError, KeyError) as err:
+        msg = err.args[0] if isinstance(err, KeyError) and err.args else str(err)
+        typer.secho(f"Error: {msg}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(code=2) from None
+
+
+def load(params_path: Path, task: str | None = None) -> Params:
+    params = load_params(params_path)
+    if task is not None and task not in params.tasks:
+        raise ParamsError(
+            f"{params_path}: --task {task!r} is not in 'tasks' ({list(params.tasks)})"
+        )
+    return params
+
+
+def run_stage(
+    name: str, metrics_path: Path, fn: Callable[..., dict[str, Any]], *args: Any, **kwargs: Any
+) -> dict[str, Any]:
+    """Runs a stage function, writes its metrics (with wall time), prints a one-line summary."""
+    typer.echo(f"[{name}] started", err=True)
+    out = timed(fn, *args, **kwargs)
+    write_stage_metrics(out, metrics_path)
+    typer.echo(f"[{name}] done in {out['wall_seconds']:.1f}s -> {metrics_path}", err=True)
+    sys.stderr.flush()
+    return out
+
+
+def progress(msg: str) -> None:
+    """Progress lines for long stages: plain lines, readable on a terminal and in a CI log."""
+    typer.echo(msg, err=True)
