@@ -42,8 +42,10 @@ def main() -> None:
         return model.num_timesteps / (time.perf_counter() - t0)
 
     def learned() -> float:
-        dim = sum(int(np.prod(s.shape)) for s in (task.make_env().observation_space,
-                                                  task.make_env().action_space))
+        dim = sum(
+            int(np.prod(s.shape))
+            for s in (task.make_env().observation_space, task.make_env().action_space)
+        )
         ens = RewardEnsemble(dim, rm.hidden, rm.ensemble_size)
         venv, rec = make_venv(task, cfg, seed=0)
         model = make_ppo(venv, cfg.ppo, seed=0)

@@ -1,11 +1,18 @@
 """Data types that flow between stages, and their plain-file formats.
 
 Rollouts are an npz of flat step arrays plus an episode index; queries and labels are tables.
-Segments are k-step windows of an episode. An episode that *terminated* (crash, landing, goal) is
-extended by absorbing steps: they carry mask 0, reward 0 for every reward model and the oracle, and
-let segments cross the end of an episode. Without them a Bradley-Terry model cannot tell dying
-early from living on (the preference of two equal-length segments does not change if a constant is
-added to every step), which is what makes learned rewards teach crashing or hovering.
+Segments are k-step windows of an episode.
+
+Absorbing steps (how prefpipe keeps learned rewards from teaching crashing or hovering): an
+episode that *terminated* (crash, landing, goal) is treated as continuing in an absorbing state
+until the time limit, as in a fixed-horizon env. Segments may run past the terminal step into
+absorbing steps. The oracle's true reward there is 0 (mask 0); a reward model sees them as input
+``(terminal observation, zero action, absorbing flag 1)`` and learns a reward for them like for any
+step, so "landed" and "crashed" can be worth +1 and -1 per remaining step. PPO gets the same
+absorbing reward for every step left to the time limit, added to the terminal transition
+(:class:`prefpipe.training.RelabelingPPO`). Without this, two equal-length segments' preference
+does not change if a constant is added to every step, the fit leaves that constant free, and its
+sign decides whether dying early (negative) or stalling (positive) pays.
 """
 
 from __future__ import annotations
@@ -40,11 +47,16 @@ class Episode:
     """``[T, F]`` float32: the task's per-step features."""
     terminated: bool
     """True if the episode ended in a terminal state (absorbing steps may follow)."""
+    terminal_obs: np.ndarray | None = None
+    """``[obs_dim]`` float32: the observation after the last step (the absorbing state), if
+    terminated."""
 
     def __post_init__(self) -> None:
         t = len(self.env_reward)
         if t < 1:
             raise DataError("an episode needs at least one step")
+        if self.terminal_obs is None:
+            object.__setattr__(self, "terminal_obs", np.zeros(self.obs.shape[1], np.float32))
         for name in ("obs", "act", "features"):
             if len(getattr(self, name)) != t:
                 raise DataError(
@@ -70,6 +82,8 @@ class Rollouts:
     """``[E]`` int64: steps in each episode."""
     terminated: np.ndarray
     """``[E]`` bool."""
+    terminal_obs: np.ndarray
+    """``[E, obs_dim]`` float32: absorbing state of each terminated episode (zeros otherwise)."""
     feature_names: tuple[str, ...]
 
     def __post_init__(self) -> None:
@@ -79,7 +93,9 @@ class Rollouts:
                 raise DataError(
                     f"rollouts field {name} has {len(getattr(self, name))} rows, env_reward has {n}"
                 )
-        if not (len(self.start) == len(self.length) == len(self.terminated)):
+        if not (
+            len(self.start) == len(self.length) == len(self.terminated) == len(self.terminal_obs)
+        ):
             raise DataError("rollouts episode index fields have different lengths")
         if len(self.length) and int(self.length.sum()) != n:
             raise DataError(f"episode lengths sum to {int(self.length.sum())}, not {n} steps")
@@ -94,8 +110,8 @@ class Rollouts:
 
     @property
     def input_dim(self) -> int:
-        """Width of a reward model's input (observation and action)."""
-        return self.obs.shape[1] + self.act.shape[1]
+        """Width of a reward model's input (observation, action, absorbing flag)."""
+        return reward_input_dim(self.obs.shape[1], self.act.shape[1])
 
     @classmethod
     def from_episodes(cls, episodes: Sequence[Episode], feature_names: Sequence[str]) -> Rollouts:
@@ -110,10 +126,12 @@ class Rollouts:
             start=np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64),
             length=lengths,
             terminated=np.array([e.terminated for e in episodes], dtype=bool),
+            terminal_obs=np.stack([_terminal_obs(e) for e in episodes]).astype(np.float32),
             feature_names=tuple(feature_names),
         )
 
     def episode(self, e: int) -> Episode:
+        """Episode ``e`` as an :class:`Episode`."""
         s = slice(int(self.start[e]), int(self.start[e] + self.length[e]))
         return Episode(
             self.obs[s], self.act[s], self.env_reward[s], self.features[s], bool(self.terminated[e])
@@ -130,6 +148,7 @@ class Rollouts:
                 start=self.start,
                 length=self.length,
                 terminated=self.terminated,
+                terminal_obs=self.terminal_obs,
                 feature_names=np.array(self.feature_names, dtype=str),
             )
 
@@ -141,6 +160,7 @@ class Rollouts:
         except (OSError, ValueError) as err:
             raise DataError(f"{path}: not a readable rollouts npz ({err})") from None
         expected = {
+            "terminal_obs",
             "obs",
             "act",
             "env_reward",
@@ -160,7 +180,22 @@ class Rollouts:
             raise DataError(f"{path}: {err}") from None
 
 
+def _terminal_obs(e: Episode) -> np.ndarray:
+    assert e.terminal_obs is not None  # set in Episode.__post_init__
+    return e.terminal_obs
+
+
 # --- Segments -----------------------------------------------------------------------------
+
+
+def reward_input_dim(obs_dim: int, act_dim: int) -> int:
+    return obs_dim + act_dim + 1
+
+
+def reward_inputs(obs: np.ndarray, act: np.ndarray, absorbing: np.ndarray | float) -> np.ndarray:
+    """A reward model's input rows: observation, action and the absorbing flag (last column)."""
+    flag = np.broadcast_to(np.asarray(absorbing, dtype=np.float32), obs.shape[:-1])[..., None]
+    return np.concatenate([obs, act, flag], axis=-1).astype(np.float32)
 
 
 def segment_windows(rollouts: Rollouts, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -196,7 +231,8 @@ class Segments:
     """A batch of k-step segments gathered from rollouts."""
 
     obs_act: np.ndarray
-    """``[Q, k, obs_dim + act_dim]`` float32; absorbing steps are zeros."""
+    """``[Q, k, obs_dim + act_dim + 1]`` float32: reward-model inputs (:func:`reward_inputs`);
+    absorbing steps hold the terminal observation, a zero action and flag 1."""
     mask: np.ndarray
     """``[Q, k]`` float32: 1 for a real step, 0 for an absorbing one."""
     env_reward: np.ndarray
@@ -214,10 +250,14 @@ class Segments:
         if np.any(start < 0) or np.any(start >= rollouts.length[episode]):
             raise DataError("segment start lies outside its episode")
         idx = rollouts.start[episode][:, None] + np.minimum(offs, length - 1)
-        obs_act = np.concatenate([rollouts.obs[idx], rollouts.act[idx]], axis=-1)
         m = mask.astype(np.float32)
+        absorbing = np.broadcast_to(
+            rollouts.terminal_obs[episode][:, None, :], (*idx.shape, rollouts.obs.shape[1])
+        )
+        obs = np.where(mask[..., None], rollouts.obs[idx], absorbing)
+        act = rollouts.act[idx] * m[..., None]
         return cls(
-            obs_act=(obs_act * m[..., None]).astype(np.float32),
+            obs_act=reward_inputs(obs, act, 1.0 - m),
             mask=m,
             env_reward=(rollouts.env_reward[idx] * m).astype(np.float32),
             features=(rollouts.features[idx] * m[..., None]).astype(np.float32),
@@ -301,6 +341,6 @@ def join_labels(queries: pd.DataFrame, labels: pd.DataFrame, labels_path: Path) 
     if len(bad):
         raise DataError(
             f"{labels_path}: row {int(bad[0]) + 2}: pref_a/pref_b = "
-            f"{tuple(prefs[bad[0]])} is not (1,0), (0,1), (0.5,0.5) or (0,0)"
+            f"{tuple(prefs[bad[0]].tolist())} is not (1,0), (0,1), (0.5,0.5) or (0,0)"
         )
     return queries.merge(labels, on="query_id", how="inner", validate="one_to_one")

@@ -25,6 +25,7 @@ from prefpipe.data import (
     make_queries,
     query_segments,
     read_table,
+    reward_input_dim,
     write_table,
 )
 from prefpipe.io import write_json, write_tsv
@@ -67,7 +68,7 @@ def _input_dim(task: Task, cfg: TaskConfig) -> int:
         act_dim = int(np.prod(env.action_space.shape or ()))
     finally:
         env.close()
-    return obs_dim + act_dim
+    return reward_input_dim(obs_dim, act_dim)
 
 
 def oracle_for(task: Task, params: Params, *, baseline: bool) -> SyntheticOracle:
@@ -310,8 +311,14 @@ def reward_sign_stats(model: RewardEnsemble, rollouts: Rollouts) -> dict[str, fl
     The per-step mean of R^ on real steps, against 0 for absorbing steps: a clearly negative mean
     teaches ending episodes early (crashing), a clearly positive one teaches stalling (hovering).
     """
-    r = model.predict(np.concatenate([rollouts.obs, rollouts.act], axis=1))
-    return {"reward_mean": float(r.mean()), "reward_positive_share": float((r > 0).mean())}
+    fn = LearnedReward(model)
+    r = fn(rollouts.obs, rollouts.act, rollouts.env_reward)
+    out = {"reward_mean": float(r.mean()), "reward_positive_share": float((r > 0).mean())}
+    if rollouts.terminated.any():
+        out["absorbing_reward_mean"] = float(
+            fn.absorbing(rollouts.terminal_obs[rollouts.terminated]).mean()
+        )
+    return out
 
 
 # --- 6. sweep -----------------------------------------------------------------------------
@@ -406,15 +413,17 @@ def evaluate_policy(
     eps = run_policy(task, cfg, policy_dir / POLICY_FILE, ev.episodes, ev.seed, ev.deterministic)
     r_human = RewardEnsemble.load(policy_dir / REWARD_HUMAN_FILE)
     r_beta = baseline_reward_fn(params, item.task, baseline_dir)
+    horizon = _horizon(task, cfg)
     per_ep = []
     learned: list[dict[str, np.ndarray]] = []
     for ep in eps:
         row = episode_returns(task, ep, cfg.preference_weight)
-        rh = LearnedReward(r_human)(ep.obs, ep.act, ep.env_reward)
-        rb = r_beta(ep.obs, ep.act, ep.env_reward)
-        row["learned_human_return"] = float(rh.sum())
-        row["learned_baseline_return"] = float(rb.sum())
-        learned.append({"learned_human_reward": rh, "learned_baseline_reward": rb})
+        series = {}
+        for name, fn in (("learned_human", LearnedReward(r_human)), ("learned_baseline", r_beta)):
+            r = fn(ep.obs, ep.act, ep.env_reward)
+            series[f"{name}_reward"] = r
+            row[f"{name}_return"] = learned_return(fn, ep, horizon)
+        learned.append(series)
         per_ep.append(row)
     df = pd.DataFrame(per_ep)
     result: dict[str, Any] = {f"{c}_mean": float(df[c].mean()) for c in df.columns}
@@ -439,6 +448,24 @@ def evaluate_policy(
             learned[:n],
         )
     return result
+
+
+def _horizon(task: Task, cfg: TaskConfig) -> int | None:
+    env = task.make_env(cfg.env_kwargs)
+    try:
+        return env.spec.max_episode_steps if env.spec else None
+    finally:
+        env.close()
+
+
+def learned_return(fn: RewardFn, ep: Episode, horizon: int | None) -> float:
+    """Undiscounted return of a learned reward over an episode in the fixed-horizon view: a
+    terminated episode earns the absorbing reward for every step left to the time limit."""
+    total = float(fn(ep.obs, ep.act, ep.env_reward).sum())
+    if ep.terminated and horizon is not None and ep.terminal_obs is not None:
+        left = max(horizon - len(ep.env_reward), 0)
+        total += left * float(fn.absorbing(ep.terminal_obs[None])[0])
+    return total
 
 
 def sweep_item(task: str, omega_beta: float, omega_human: float, seed: int) -> SweepItem:

@@ -48,13 +48,20 @@ class RewardEnsemble(nn.Module):
         self.register_buffer("input_mean", torch.zeros(input_dim))
         self.register_buffer("input_std", torch.ones(input_dim))
 
-    def set_normalization(self, x: np.ndarray, mask: np.ndarray) -> None:
-        """Standardizes inputs by the mean and std of the real (unmasked) rows of ``x``."""
-        rows = x.reshape(-1, self.input_dim)[mask.reshape(-1) > 0]
+    def set_normalization(self, x: np.ndarray) -> None:
+        """Standardizes inputs by the mean and std of the rows of ``x``.
+
+        A column that is constant in ``x`` (say the absorbing flag before any episode ended)
+        passes through unchanged rather than being blown up by a tiny std.
+        """
+        rows = x.reshape(-1, self.input_dim)
         if len(rows) == 0:
             return
-        self.input_mean.copy_(torch.as_tensor(rows.mean(axis=0)))
-        self.input_std.copy_(torch.as_tensor(np.maximum(rows.std(axis=0), 1e-3)))
+        mean, std = rows.mean(axis=0), rows.std(axis=0)
+        const = std < 1e-6
+        mean[const], std[const] = 0.0, 1.0
+        self.input_mean.copy_(torch.as_tensor(mean))
+        self.input_std.copy_(torch.as_tensor(np.maximum(std, 1e-3)))
 
     def members(self, x: torch.Tensor) -> torch.Tensor:
         """Per-member rewards: ``[B, D] -> [E, B]`` (or ``[E, B, D] -> [E, B]``)."""
@@ -79,8 +86,9 @@ class RewardEnsemble(nn.Module):
         than one 16k-row batch on one core.
         """
         xt = torch.as_tensor(x, dtype=torch.float32)
-        return torch.cat([self.forward(xt[i:i + chunk]) for i in range(0, len(xt), chunk)]
-                         ).numpy()
+        return torch.cat(
+            [self.forward(xt[i : i + chunk]) for i in range(0, len(xt), chunk)]
+        ).numpy()
 
     # --- files -----------------------------------------------------------------------------
 
@@ -169,12 +177,12 @@ class FitResult:
 
 
 def segment_returns(model: RewardEnsemble, seg: Segments, members: bool = False) -> torch.Tensor:
-    """Summed rewards of each segment: ``[Q]`` (or ``[E, Q]`` with ``members=True``)."""
+    """Summed rewards of each segment, absorbing steps included: ``[Q]`` (``[E, Q]`` with
+    ``members=True``)."""
     q, k, d = seg.obs_act.shape
     x = torch.as_tensor(seg.obs_act.reshape(q * k, d))
     r = model.members(x) if members else model(x)
-    r = r.reshape(*r.shape[:-1], q, k) * torch.as_tensor(seg.mask)
-    return r.sum(dim=-1)
+    return r.reshape(*r.shape[:-1], q, k).sum(dim=-1)
 
 
 def preference_accuracy(
@@ -215,9 +223,7 @@ def fit_reward_model(
     val_idx, train_idx = perm[:n_val], perm[n_val:]
     ta, tb, tl = _take(seg_a, train_idx), _take(seg_b, train_idx), labels[train_idx]
     if normalize:
-        model.set_normalization(
-            np.concatenate([ta.obs_act, tb.obs_act]), np.concatenate([ta.mask, tb.mask])
-        )
+        model.set_normalization(np.concatenate([ta.obs_act, tb.obs_act]))
     boot = rng.multinomial(
         len(train_idx),
         np.full(len(train_idx), 1 / max(len(train_idx), 1)),
@@ -228,7 +234,6 @@ def fit_reward_model(
     )
     xa = torch.as_tensor(ta.obs_act)
     xb = torch.as_tensor(tb.obs_act)
-    ma, mb = torch.as_tensor(ta.mask), torch.as_tensor(tb.mask)
     lab = torch.as_tensor(tl, dtype=torch.float32)
     w_all = torch.as_tensor(boot)
     model.train()
@@ -243,8 +248,7 @@ def fit_reward_model(
             k = xa.shape[1]
             x = torch.cat([xa[b], xb[b]]).reshape(-1, xa.shape[-1])
             r = model.members(x).reshape(model.ensemble_size, 2, len(b), k)
-            ra = (r[:, 0] * ma[b]).sum(-1)
-            rb = (r[:, 1] * mb[b]).sum(-1)
+            ra, rb = r[:, 0].sum(-1), r[:, 1].sum(-1)
             loss = bradley_terry_loss(ra, rb, lab[b], w_all[:, b])
             opt.zero_grad()
             loss.backward()

@@ -63,7 +63,14 @@ def make_venv(
 
     dummy = DummyVecEnv([factory(i) for i in range(n)])
     dummy.seed(seed)
-    rec = RecordingVecEnv(dummy, task, oracle_weight=oracle_weight, keep_steps=cfg.ppo.n_steps)
+    spec = dummy.envs[0].spec
+    rec = RecordingVecEnv(
+        dummy,
+        task,
+        oracle_weight=oracle_weight,
+        keep_steps=cfg.ppo.n_steps,
+        horizon=spec.max_episode_steps if spec else None,
+    )
     venv: VecEnv = rec
     if cfg.ppo.normalize_obs:
         venv = VecNormalize(rec, norm_obs=True, norm_reward=False)
@@ -74,9 +81,10 @@ class RelabelingPPO(PPO):
     """SB3 PPO that trains on ``reward_fn`` instead of the env reward.
 
     After each rollout is collected, the rewards of all its steps are recomputed in one batched
-    call from the recorder's raw observations and actions, and returns and advantages are
-    recomputed. SB3's timeout bootstrap (gamma * V(terminal obs), added to the reward of a
-    truncated step) is kept: the buffer's reward minus the env reward is exactly that term.
+    call from the recorder's raw observations and actions (terminal steps also get the absorbing
+    reward of every step left to the time limit; see :mod:`prefpipe.data`), and returns and
+    advantages are recomputed. SB3's timeout bootstrap (gamma * V(terminal obs), added to the
+    reward of a truncated step) is kept: the buffer's reward minus the env reward is that term.
     """
 
     reward_fn: RewardFn | None = None
@@ -85,18 +93,19 @@ class RelabelingPPO(PPO):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "reward_fn", "recorder"]
 
-    def collect_rollouts(self, env: VecEnv, callback: Any, rollout_buffer: Any,
-                         n_rollout_steps: int) -> bool:
+    def collect_rollouts(
+        self, env: VecEnv, callback: Any, rollout_buffer: Any, n_rollout_steps: int
+    ) -> bool:
         ok = super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
         if not ok or self.reward_fn is None:
             return ok
         assert self.recorder is not None, "RelabelingPPO needs its recorder"
-        obs, act, env_r = self.recorder.last_steps(n_rollout_steps)
-        t, n = env_r.shape
-        new_r = self.reward_fn(obs.reshape(t * n, -1), act.reshape(t * n, -1), env_r.reshape(-1))
-        rollout_buffer.rewards += np.asarray(new_r, dtype=np.float32).reshape(t, n) - env_r
+        steps = self.recorder.last_steps(n_rollout_steps)
+        new_r = steps.rewards(self.reward_fn, self.gamma, self.recorder.horizon)
+        rollout_buffer.rewards += new_r - steps.env_reward
         with torch.no_grad():
-            values = self.policy.predict_values(obs_as_tensor(self._last_obs, self.device))
+            last_obs = np.asarray(self._last_obs)
+            values = self.policy.predict_values(obs_as_tensor(last_obs, self.device))
         rollout_buffer.compute_returns_and_advantage(
             last_values=values, dones=self._last_episode_starts
         )

@@ -19,35 +19,49 @@ from typing import Any, Protocol
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from prefpipe.data import Episode, Rollouts
+from prefpipe.data import Episode, Rollouts, reward_inputs
 from prefpipe.reward_model import RewardEnsemble
 from prefpipe.tasks import Task
 
 
 class RewardFn(Protocol):
-    """Reward for a batch of steps ``[B]`` from observations, actions and env rewards."""
+    """A reward PPO can train on, for batches of steps."""
 
-    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray: ...
+    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
+        """Reward ``[B]`` of real steps from observations, actions and env rewards."""
+        ...
+
+    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        """Reward ``[B]`` of one absorbing step after each terminal observation."""
+        ...
 
 
 @dataclass(frozen=True)
 class EnvReward:
-    """The env's own reward R_beta, scaled."""
+    """The env's own reward R_beta, scaled; its absorbing reward is 0, as in the env."""
 
     scale: float = 1.0
 
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
         return self.scale * env_reward
 
+    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        return np.zeros(len(terminal_obs), dtype=np.float32)
+
 
 @dataclass(frozen=True)
 class LearnedReward:
-    """A reward model R^(s, a) in [-1, 1]."""
+    """A reward model R^(s, a) in [-1, 1], absorbing steps included."""
 
     model: RewardEnsemble
 
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
-        return self.model.predict(np.concatenate([obs, act], axis=1))
+        return self.model.predict(reward_inputs(obs, act, 0.0))
+
+    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        act_dim = self.model.input_dim - terminal_obs.shape[1] - 1
+        act = np.zeros((len(terminal_obs), act_dim), dtype=np.float32)
+        return self.model.predict(reward_inputs(terminal_obs, act, 1.0))
 
 
 @dataclass(frozen=True)
@@ -59,22 +73,77 @@ class Scalarized:
     baseline: RewardFn
     human: RewardFn
 
+    def _terms(self) -> list[tuple[float, RewardFn]]:
+        return [
+            (w, f)
+            for w, f in ((self.omega_beta, self.baseline), (self.omega_human, self.human))
+            if w
+        ]
+
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
         r = np.zeros(len(obs), dtype=np.float32)
-        if self.omega_beta:
-            r += self.omega_beta * self.baseline(obs, act, env_reward)
-        if self.omega_human:
-            r += self.omega_human * self.human(obs, act, env_reward)
+        for w, fn in self._terms():
+            r += w * fn(obs, act, env_reward)
+        return r
+
+    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        r = np.zeros(len(terminal_obs), dtype=np.float32)
+        for w, fn in self._terms():
+            r += w * fn.absorbing(terminal_obs)
+        return r
+
+
+def absorbing_tail(gamma: float, remaining: np.ndarray) -> np.ndarray:
+    """Discounted count of absorbing steps after a terminal transition, up to the time limit:
+    ``sum_{j=1..H} gamma^j`` for ``H`` remaining steps (the fixed-horizon view)."""
+    h = np.maximum(np.asarray(remaining, dtype=np.float64), 0)
+    if gamma == 1.0:
+        return h
+    return gamma * (1 - gamma**h) / (1 - gamma)
+
+
+@dataclass(frozen=True)
+class StepBatch:
+    """Recorded vector steps, each field ``[T, n_envs, ...]``."""
+
+    obs: np.ndarray
+    act: np.ndarray
+    env_reward: np.ndarray
+    terminal: np.ndarray
+    """bool: the step ended its episode in a terminal (not time-limit) state."""
+    terminal_obs: np.ndarray
+    """The absorbing state where ``terminal``, zeros elsewhere."""
+    length: np.ndarray
+    """Steps of the episode so far, this one included."""
+
+    def rewards(self, reward_fn: RewardFn, gamma: float, horizon: int | None) -> np.ndarray:
+        """``reward_fn`` on every step, plus, on terminal steps, its absorbing reward for each
+        step left to the time limit (discounted by ``gamma``), ``[T, n_envs]``."""
+        t, n = self.env_reward.shape
+        r = np.asarray(
+            reward_fn(
+                self.obs.reshape(t * n, -1),
+                self.act.reshape(t * n, -1),
+                self.env_reward.reshape(-1),
+            ),
+            dtype=np.float32,
+        ).reshape(t, n)
+        if self.terminal.any():
+            rows, cols = np.nonzero(self.terminal)
+            remaining = (np.inf if horizon is None else horizon) - self.length[rows, cols]
+            r[rows, cols] += absorbing_tail(gamma, remaining) * reward_fn.absorbing(
+                self.terminal_obs[rows, cols]
+            )
         return r
 
 
 class RecordingVecEnv(VecEnvWrapper):
     """Records every step and keeps a learning curve; the reward passes through unchanged.
 
-    Steps are stored as whole batches (one append per vector step, not per env), which is what
+    Steps are stored as whole batches in ring buffers (no per-env Python work per step), which
     keeps this wrapper off the PPO hot path. :meth:`last_steps` hands the latest rollout's raw
-    observations, actions and env rewards to :class:`prefpipe.training.RelabelingPPO`, which
-    computes the learned reward for the whole rollout in one batched call.
+    steps to :class:`prefpipe.training.RelabelingPPO`, which computes the learned reward for the
+    whole rollout in one batched call.
 
     Args:
         venv: the vectorized env (Monitor-wrapped inside, so ``info['episode']`` still gives
@@ -83,6 +152,7 @@ class RecordingVecEnv(VecEnvWrapper):
         oracle_weight: weight of R_p in the oracle return logged in the learning curve.
         keep_episodes: how many finished episodes to keep for query sampling.
         keep_steps: vector steps of history to keep for relabelling (at least PPO's n_steps).
+        horizon: the env's time limit; absorbing steps last until it (None: forever).
     """
 
     def __init__(
@@ -92,9 +162,11 @@ class RecordingVecEnv(VecEnvWrapper):
         oracle_weight: float = 1.0,
         keep_episodes: int = 200,
         keep_steps: int = 1,
+        horizon: int | None = None,
     ):
         super().__init__(venv)
         self.task = task
+        self.horizon = horizon
         self.oracle_weight = oracle_weight
         self.keep_steps = keep_steps
         self.episodes: deque[Episode] = deque(maxlen=keep_episodes)
@@ -147,35 +219,44 @@ class RecordingVecEnv(VecEnvWrapper):
     def step_wait(self) -> Any:
         obs, env_rewards, dones, infos = self.venv.step_wait()
         assert self._last_obs is not None and self._actions is not None, "step before reset"
+        terminal = np.zeros(self.num_envs, dtype=np.float32)
+        terminal_obs = np.zeros_like(self._last_obs)
+        done_idx = np.flatnonzero(dones)
+        for i in done_idx:
+            if not infos[i].get("TimeLimit.truncated", False):
+                terminal[i] = 1.0
+                terminal_obs[i] = infos[i]["terminal_observation"]
+        length = (self._now - self._ep_start + 1).astype(np.float32)
+        feats = self.task.features(self._last_obs, infos)
         # Copied into the ring buffer before SB3 adds its timeout bootstrap to ``env_rewards``.
         self._store(
-            (self._last_obs, self._actions, env_rewards, self.task.features(self._last_obs, infos))
+            (self._last_obs, self._actions, env_rewards, feats, terminal, terminal_obs, length)
         )
         self.num_steps += self.num_envs
-        for i in np.flatnonzero(dones):
-            self._finish(int(i), terminated=not infos[i].get("TimeLimit.truncated", False))
+        for i in done_idx:
+            self._finish(int(i), terminated=bool(terminal[i]), terminal_obs=terminal_obs[i])
         self._last_obs = np.asarray(obs, dtype=np.float32)
         return obs, env_rewards, dones, infos
 
-    def _finish(self, i: int, terminated: bool) -> None:
+    def _finish(self, i: int, terminated: bool, terminal_obs: np.ndarray) -> None:
         idx = np.arange(int(self._ep_start[i]), self._now) % self._cap
-        obs, act, rew, feats = (buf[idx, i] for buf in self._bufs)
+        obs, act, rew, feats = (buf[idx, i] for buf in self._bufs[:4])
         self._ep_start[i] = self._now
-        ep = Episode(obs, act, rew, feats, terminated=terminated)
+        ep = Episode(obs, act, rew, feats, terminated=terminated, terminal_obs=terminal_obs.copy())
         self.episodes.append(ep)
         self.curve.append(
             {"step": float(self.num_steps), **episode_returns(self.task, ep, self.oracle_weight)}
         )
 
-    def last_steps(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Raw observations, actions and env rewards of the last ``n`` vector steps,
-        shaped ``[n, n_envs, ...]``."""
+    def last_steps(self, n: int) -> StepBatch:
+        """The last ``n`` vector steps, each field shaped ``[n, n_envs, ...]``."""
         if n > min(self._now, self.keep_steps):
             raise ValueError(
                 f"asked for {n} steps; {self._now} recorded, keep_steps {self.keep_steps}"
             )
         idx = np.arange(self._now - n, self._now) % self._cap
-        return self._bufs[0][idx], self._bufs[1][idx], self._bufs[2][idx]
+        obs, act, rew, _, term, term_obs, length = (buf[idx] for buf in self._bufs)
+        return StepBatch(obs, act, rew, term > 0, term_obs, length)
 
     def recent_rollouts(self, n: int | None = None) -> Rollouts:
         """The last ``n`` finished episodes (all kept ones by default) as :class:`Rollouts`."""

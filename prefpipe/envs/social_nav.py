@@ -56,8 +56,8 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
     - robot position, ``(x - L/2) / (L/2)`` per axis (room side L);
     - robot velocity divided by ``robot_max_speed``;
     - the humans' velocities divided by the largest human speed, ``[n_humans, 2]`` flattened;
-    - if ``observe_goal``: the current goal's offset from the robot divided by L (not in the
-      paper's list; see Arguments);
+    - only if ``observe_goal`` (off by default): the current goal's offset from the robot divided
+      by L (not in the paper's list; see Arguments);
     - the stacked ray array, ``n_rays`` rays evenly spaced in the world frame from the robot's
       centre, each ``(goal, wall, human, distance)``: a one-hot of what the ray hits first within
       ``ray_range`` and the hit distance over ``ray_range`` (no hit: zeros and 1). Rays see the
@@ -99,9 +99,10 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
       :class:`~prefpipe.envs.social_force.SocialForceParams`);
     - reward weights ``goal_reward`` (10), ``collision_penalty`` (5), ``time_cost`` (0.01),
       ``progress_weight`` (1.0);
-    - ``terminate_on_collision`` (True); ``observe_goal`` (True): with 16 rays 22.5 degrees apart a
-      0.5 m goal falls between rays beyond about 2.5 m, so by default the current goal's offset is
-      observed too; ``False`` gives exactly the paper's observation;
+    - ``terminate_on_collision`` (True); ``observe_goal`` (False): the default is exactly the
+      paper's observation, where the robot finds the goal with its rays (16 rays 22.5 degrees
+      apart see a 0.5 m goal anywhere within about 2.5 m, farther only along a ray); ``True``
+      adds the current goal's offset, an easier, fully observed variant;
     - ``render_mode`` (``"rgb_array"`` or None), ``render_size`` (256 px), ``render_rays`` (False).
 
     ``info`` after every step (floats, plus int ``goals_reached``): ``reward_<name>``;
@@ -144,7 +145,7 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
         time_cost: float = 0.01,
         progress_weight: float = 1.0,
         terminate_on_collision: bool = True,
-        observe_goal: bool = True,
+        observe_goal: bool = False,
         render_size: int = 256,
         render_rays: bool = False,
     ) -> None:

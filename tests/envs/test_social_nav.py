@@ -64,7 +64,7 @@ def test_check_env_passes_without_warnings() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(gym.make(SOCIAL_NAV_ID, render_mode="rgb_array").unwrapped)
-        check_env(gym.make(SOCIAL_NAV_ID, n_humans=0, observe_goal=False).unwrapped)
+        check_env(gym.make(SOCIAL_NAV_ID, n_humans=0, observe_goal=True).unwrapped)
 
 
 def test_registration_is_idempotent_with_time_limit() -> None:
@@ -117,7 +117,7 @@ def test_observations_inside_space_and_reward_terms_sum() -> None:
     env = SocialNavEnv(n_humans=8)
     observations, rewards, infos = rollout(env, seed=1, steps=1500)
     assert all(env.observation_space.contains(o) for o in observations)
-    obs_dim = 4 + 2 * 8 + 2 + 4 * 16
+    obs_dim = 4 + 2 * 8 + 4 * 16  # no goal offset by default: the paper's observation
     assert env.observation_space.shape == (obs_dim,)
     for reward, info in zip(rewards, infos[1:], strict=True):
         assert INFO_KEYS <= info.keys()
@@ -237,3 +237,17 @@ def test_bad_arguments_are_rejected() -> None:
         SocialNavEnv(room_size=4.0, min_goal_separation=3.0)
     with pytest.raises(ValueError, match="render_mode"):
         SocialNavEnv(render_mode="human")
+
+
+def test_observation_layout() -> None:
+    env = SocialNavEnv(n_humans=2, n_rays=8, observe_goal=True)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = env.step(np.array([1.0, 0.5, 0.0], np.float32))
+    assert obs.shape == (4 + 4 + 2 + 32,)
+    np.testing.assert_allclose(obs[:2], (env._robot_pos - 5.0) / 5.0, rtol=1e-6)
+    np.testing.assert_allclose(obs[2:4], env._robot_vel / env.robot_max_speed, rtol=1e-6)
+    np.testing.assert_allclose(obs[4:8], (env._human_vel / env._human_speed_cap).ravel(), rtol=1e-5)
+    np.testing.assert_allclose(obs[8:10], (env.goals[0] - env._robot_pos) / 10.0, rtol=1e-6)
+    rays = obs[10:].reshape(8, 4)
+    assert np.all(rays[:, :3].sum(axis=1) <= 1) and np.all((rays >= 0) & (rays <= 1))

@@ -1,0 +1,47 @@
+# Paper profile (Marta et al., Sec. V): baseline 1M steps, 500k per Omega policy, 3 seeds,
+# 100 initial queries on pi_beta then 20 every 20k steps up to 300 (Lunar), 1400 queries for
+# the baseline from scratch. Hours on 2 cores: `make repro PROFILE=paper`.
+# Every key the stages declare in dvc.yaml must be present (DVC tracks them).
+profile: paper
+tasks: [lunar]
+seeds: [0, 1, 2]
+omegas:                      # (Omega_beta, Omega_H); each pair must sum to 1
+  - {beta: 1.0, human: 0.0}
+  - {beta: 0.75, human: 0.25}
+  - {beta: 0.5, human: 0.5}
+  - {beta: 0.25, human: 0.75}
+  - {beta: 0.0, human: 1.0}
+task:
+  lunar:
+    # RL-Zoo's LunarLanderContinuous PPO settings; actor and critic 128-128 (paper Sec. V-A).
+    ppo: {n_envs: 16, n_steps: 1024, batch_size: 64, n_epochs: 4, learning_rate: 3.0e-4,
+          gamma: 0.999, gae_lambda: 0.98, ent_coef: 0.01, clip_range: 0.2,
+          net_arch: [128, 128], normalize_obs: false}
+    baseline_steps: 1000000
+    sweep_steps: 500000
+    segment_length: 50       # steps per segment (1 s at the env's 50 fps)
+    preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
+    tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
+    env_reward_scale: 0.01   # only with baseline.reward = env
+    env_kwargs: {}
+baseline:
+  reward: estimated          # env | estimated (R^_beta from a 0%-error oracle, as the paper)
+  seed: 0
+  initial_queries: 200
+  online: {enabled: true, queries_per_update: 50, update_every_steps: 40000, max_queries: 1400}
+reward_model:
+  hidden: [256, 256, 256]
+  ensemble_size: 3
+  epochs: 30
+  refit_epochs: 3
+  batch_size: 32
+  learning_rate: 3.0e-4
+  weight_decay: 1.0e-5
+  val_fraction: 0.2
+  seed: 0
+rollouts: {episodes: 60, seed: 1000, deterministic: false}
+queries: {n_queries: 100, rounds: 1, seed: 0}
+label: {source: oracle, error_rate: 0.1, seed: 0}
+sweep:
+  online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 300}
+evaluate: {episodes: 50, seed: 10000, deterministic: true, record_episodes: 2}

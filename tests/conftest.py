@@ -1,0 +1,51 @@
+"""Shared fixtures: tiny params, tiny rollouts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from prefpipe.config import Params, params_from_dict
+from prefpipe.data import Episode, Rollouts
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def smoke_dict() -> dict:
+    return yaml.safe_load((ROOT / "profiles" / "smoke.yaml").read_text())
+
+
+@pytest.fixture
+def smoke_params(smoke_dict: dict) -> Params:
+    return params_from_dict(smoke_dict)
+
+
+def make_rollouts(
+    rng: np.random.Generator,
+    lengths=(30, 12, 25),
+    terminated=(True, False, True),
+    obs_dim: int = 3,
+    act_dim: int = 2,
+    n_feat: int = 2,
+) -> Rollouts:
+    eps = [
+        Episode(
+            obs=rng.normal(size=(n, obs_dim)).astype(np.float32),
+            act=rng.normal(size=(n, act_dim)).astype(np.float32),
+            env_reward=rng.normal(size=n).astype(np.float32),
+            features=rng.normal(size=(n, n_feat)).astype(np.float32),
+            terminated=t,
+            terminal_obs=rng.normal(size=obs_dim).astype(np.float32) if t else None,
+        )
+        for n, t in zip(lengths, terminated, strict=True)
+    ]
+    return Rollouts.from_episodes(eps, [f"f{i}" for i in range(n_feat)])
+
+
+@pytest.fixture
+def rollouts() -> Rollouts:
+    return make_rollouts(np.random.default_rng(0))

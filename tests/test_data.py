@@ -1,0 +1,96 @@
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from prefpipe.data import (
+    DataError,
+    Rollouts,
+    Segments,
+    join_labels,
+    make_queries,
+    segment_windows,
+)
+from tests.conftest import make_rollouts
+
+
+def test_windows_cross_the_end_only_of_terminated_episodes(rollouts: Rollouts) -> None:
+    eps, starts = segment_windows(rollouts, k=10)
+    # episode 0 (30 steps, terminated): starts 0..29; 1 (12, truncated): 0..2; 2 (25, term.): 0..24
+    assert np.bincount(eps).tolist() == [30, 3, 25]
+    assert starts[eps == 1].max() == 2
+    assert starts[eps == 0].max() == 29
+
+
+def test_no_window_fits_is_a_clear_error() -> None:
+    r = make_rollouts(np.random.default_rng(0), lengths=(5,), terminated=(False,))
+    with pytest.raises(DataError, match="lower segment_length"):
+        segment_windows(r, k=10)
+
+
+def test_gather_masks_absorbing_steps(rollouts: Rollouts) -> None:
+    seg = Segments.gather(rollouts, np.array([0, 0]), np.array([0, 25]), k=10)
+    assert seg.mask[0].tolist() == [1] * 10
+    assert seg.mask[1].tolist() == [1] * 5 + [0] * 5
+    assert np.all(seg.env_reward[1, 5:] == 0) and np.all(seg.features[1, 5:] == 0)
+    # real steps: observation, action, flag 0; absorbing steps: terminal obs, zero action, flag 1
+    np.testing.assert_array_equal(seg.obs_act[1, :5, :3], rollouts.obs[25:30])
+    np.testing.assert_array_equal(seg.obs_act[1, :5, 3:5], rollouts.act[25:30])
+    assert np.all(seg.obs_act[1, :5, 5] == 0) and np.all(seg.obs_act[1, 5:, 5] == 1)
+    np.testing.assert_array_equal(seg.obs_act[1, 5:, :3], np.tile(rollouts.terminal_obs[0], (5, 1)))
+    assert np.all(seg.obs_act[1, 5:, 3:5] == 0)
+
+
+def test_queries_are_deterministic_numbered_and_in_rounds(rollouts: Rollouts) -> None:
+    q1 = make_queries(rollouts, 10, 30, 3, np.random.default_rng(7))
+    q2 = make_queries(rollouts, 10, 30, 3, np.random.default_rng(7))
+    pd.testing.assert_frame_equal(q1, q2)
+    assert q1["query_id"].tolist() == list(range(30))
+    assert q1["round"].value_counts().sort_index().tolist() == [10, 10, 10]
+    q3 = make_queries(rollouts, 10, 30, 3, np.random.default_rng(8))
+    assert not q1.equals(q3)
+
+
+def test_segment_sampling_is_uniform_over_windows(rollouts: Rollouts) -> None:
+    q = make_queries(rollouts, 10, 20_000, 1, np.random.default_rng(0))
+    share = pd.concat([q["episode_a"], q["episode_b"]]).value_counts(normalize=True).sort_index()
+    np.testing.assert_allclose(share.to_numpy(), np.array([30, 3, 25]) / 58, atol=0.01)
+
+
+def test_rollouts_roundtrip_and_corrupt_file(tmp_path, rollouts: Rollouts) -> None:
+    path = tmp_path / "r.npz"
+    rollouts.save(path)
+    back = Rollouts.load(path)
+    np.testing.assert_array_equal(back.obs, rollouts.obs)
+    assert back.feature_names == rollouts.feature_names
+    assert back.terminated.tolist() == [True, False, True]
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"garbage")
+    with pytest.raises(DataError, match=r"bad.npz: not a readable rollouts npz"):
+        Rollouts.load(bad)
+    partial = tmp_path / "partial.npz"
+    np.savez(partial, obs=rollouts.obs)
+    with pytest.raises(DataError, match=r"partial.npz: rollouts npz lacks field 'act'"):
+        Rollouts.load(partial)
+
+
+def test_join_labels_names_file_row_and_field(tmp_path, rollouts: Rollouts) -> None:
+    q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0))
+    labels = pd.DataFrame(
+        {
+            "query_id": [0, 1, 99],
+            "pref_a": [1.0, 0.5, 0.0],
+            "pref_b": [0.0, 0.5, 1.0],
+            "source": "oracle",
+        }
+    )
+    with pytest.raises(DataError, match=r"labels.csv: row 4: query_id 99 is not in the queries"):
+        join_labels(q, labels, tmp_path / "labels.csv")
+    labels.loc[2, "query_id"] = 2
+    labels.loc[1, "pref_a"] = 0.7
+    with pytest.raises(DataError, match=r"row 3: pref_a/pref_b = \(0.7, 0.5\)"):
+        join_labels(q, labels, tmp_path / "labels.csv")
+    labels.loc[1, "pref_a"] = 0.5
+    joined = join_labels(q, labels, tmp_path / "labels.csv")
+    assert joined["query_id"].tolist() == [0, 1, 2]

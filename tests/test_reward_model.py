@@ -1,0 +1,141 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from prefpipe.config import RewardModelConfig
+from prefpipe.data import DataError, Segments
+from prefpipe.reward_model import (
+    RewardEnsemble,
+    bradley_terry_loss,
+    fit_reward_model,
+    preference_accuracy,
+    segment_returns,
+)
+
+finite = st.floats(-50, 50, allow_nan=False)
+
+
+@given(finite, finite)
+def test_probabilities_are_complementary_and_bounded(ra: float, rb: float) -> None:
+    logit = torch.tensor(ra - rb, dtype=torch.float64)
+    p_ab, p_ba = torch.sigmoid(logit), torch.sigmoid(-logit)
+    assert 0.0 <= float(p_ab) <= 1.0
+    assert float(p_ab + p_ba) == pytest.approx(1.0)
+
+
+@given(finite, finite)
+def test_loss_is_symmetric_under_swapping_segments(ra: float, rb: float) -> None:
+    a, b = torch.tensor([ra]), torch.tensor([rb])
+    lab = torch.tensor([[1.0, 0.0]])
+    swapped = torch.tensor([[0.0, 1.0]])
+    assert float(bradley_terry_loss(a, b, lab)) == pytest.approx(
+        float(bradley_terry_loss(b, a, swapped)), rel=1e-5, abs=1e-6
+    )
+
+
+@settings(max_examples=30)
+@given(finite)
+def test_tie_between_equal_segments_gives_zero_gradient(r: float) -> None:
+    a = torch.tensor([r], requires_grad=True)
+    b = torch.tensor([r], requires_grad=True)
+    bradley_terry_loss(a, b, torch.tensor([[0.5, 0.5]])).backward()
+    assert float(a.grad) == pytest.approx(0.0, abs=1e-7)
+    assert float(b.grad) == pytest.approx(0.0, abs=1e-7)
+
+
+@settings(max_examples=30)
+@given(finite, finite)
+def test_unrelated_label_contributes_no_gradient(ra: float, rb: float) -> None:
+    a = torch.tensor([ra, 1.0], requires_grad=True)
+    b = torch.tensor([rb, 0.0], requires_grad=True)
+    labels = torch.tensor([[0.0, 0.0], [1.0, 0.0]])
+    bradley_terry_loss(a, b, labels).backward()
+    assert float(a.grad[0]) == 0.0 and float(b.grad[0]) == 0.0
+    assert float(a.grad[1]) < 0.0  # the labelled query still pulls R(a) up
+
+
+def test_loss_matches_eq4_by_hand() -> None:
+    a, b = torch.tensor([2.0]), torch.tensor([0.5])
+    p = np.exp(2.0) / (np.exp(2.0) + np.exp(0.5))
+    assert float(bradley_terry_loss(a, b, torch.tensor([[1.0, 0.0]]))) == pytest.approx(-np.log(p))
+    tie = float(bradley_terry_loss(a, b, torch.tensor([[0.5, 0.5]])))
+    assert tie == pytest.approx(-0.5 * np.log(p) - 0.5 * np.log(1 - p), rel=1e-6)
+
+
+def test_ensemble_output_is_tanh_bounded_and_mean_of_members() -> None:
+    m = RewardEnsemble(4, (8, 8), ensemble_size=3, seed=1)
+    x = torch.randn(50, 4) * 100
+    members = m.members(x)
+    assert members.shape == (3, 50)
+    assert torch.all(members.abs() <= 1)
+    assert torch.allclose(m(x), members.mean(0))
+    assert np.allclose(m.predict(x.numpy(), chunk=7), m(x).detach().numpy(), atol=1e-6)
+
+
+def _linear_segments(
+    rng: np.random.Generator, q: int, k: int, d: int, w: np.ndarray
+) -> tuple[Segments, Segments, np.ndarray]:
+    def seg() -> Segments:
+        x = rng.normal(size=(q, k, d)).astype(np.float32)
+        mask = np.ones((q, k), np.float32)
+        return Segments(x, mask, np.zeros((q, k), np.float32), np.zeros((q, k, 1), np.float32))
+
+    a, b = seg(), seg()
+    ra = (a.obs_act @ w).sum(1)
+    rb = (b.obs_act @ w).sum(1)
+    labels = np.where((ra > rb)[:, None], [1.0, 0.0], [0.0, 1.0]).astype(np.float32)
+    return a, b, labels
+
+
+def test_fit_recovers_a_linear_preference() -> None:
+    rng = np.random.default_rng(0)
+    w = np.array([1.0, -0.5, 0.0], np.float32) * 0.2
+    a, b, labels = _linear_segments(rng, 400, 5, 3, w)
+    cfg = RewardModelConfig(hidden=(32, 32), ensemble_size=2, batch_size=32, val_fraction=0.25)
+    model = RewardEnsemble(3, cfg.hidden, cfg.ensemble_size)
+    before = preference_accuracy(model, a, b, labels)
+    res = fit_reward_model(model, a, b, labels, cfg, rng, epochs=30)
+    assert res.n_val == 100 and res.n_train == 300
+    assert res.val_accuracy > 0.85 and before < 0.7
+    ta, tb, tl = _linear_segments(rng, 200, 5, 3, w)
+    assert preference_accuracy(model, ta, tb, tl) > 0.85
+
+
+def test_segment_return_sums_real_and_absorbing_steps() -> None:
+    m = RewardEnsemble(2, (4,), 1)
+    x = np.array([[[1.0, 0.0], [1.0, 0.0], [0.5, 1.0]]], np.float32)  # last step absorbing
+    seg = Segments(
+        x,
+        np.array([[1, 1, 0]], np.float32),
+        np.zeros((1, 3), np.float32),
+        np.zeros((1, 3, 1), np.float32),
+    )
+    with torch.no_grad():
+        r = m(torch.as_tensor(x[0])).numpy()
+        assert float(segment_returns(m, seg)) == pytest.approx(float(r.sum()), rel=1e-5)
+
+
+def test_save_load_roundtrip_and_bad_files(tmp_path) -> None:
+    m = RewardEnsemble(5, (8,), 2, seed=3)
+    m.set_normalization(np.random.default_rng(0).normal(3, 2, size=(10, 4, 5)))
+    path = tmp_path / "r.pt"
+    m.save(path, meta={"task": "lunar"})
+    back = RewardEnsemble.load(path, input_dim=5)
+    x = np.random.default_rng(1).normal(size=(7, 5)).astype(np.float32)
+    assert np.allclose(back.predict(x), m.predict(x))
+    with pytest.raises(DataError, match=r"r.pt: field 'input_dim' is 5"):
+        RewardEnsemble.load(path, input_dim=6)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a torch file")
+    with pytest.raises(DataError, match=r"bad.pt: not a readable reward model"):
+        RewardEnsemble.load(bad)
+    other = tmp_path / "other.pt"
+    torch.save({"weights": torch.zeros(3)}, other)
+    with pytest.raises(DataError, match=r"other.pt: not a prefpipe reward model"):
+        RewardEnsemble.load(other)
+    with pytest.raises(DataError, match="not found"):
+        RewardEnsemble.load(tmp_path / "missing.pt")
