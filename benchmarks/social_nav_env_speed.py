@@ -5,6 +5,8 @@ episode end (resets are counted in the time). Reports the bare class and the env
 ``gymnasium.make`` (TimeLimit, OrderEnforcing and the passive env checker wrappers). Run with::
 
     PYTHONPATH=. .venv/bin/python benchmarks/social_nav_env_speed.py
+
+Measured on the 2-core dev box (other core busy): about 4,950 steps/s raw, 4,800 via make.
 """
 
 from __future__ import annotations

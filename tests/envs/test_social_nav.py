@@ -251,3 +251,22 @@ def test_observation_layout() -> None:
     np.testing.assert_allclose(obs[8:10], (env.goals[0] - env._robot_pos) / 10.0, rtol=1e-6)
     rays = obs[10:].reshape(8, 4)
     assert np.all(rays[:, :3].sum(axis=1) <= 1) and np.all((rays >= 0) & (rays <= 1))
+
+
+def test_driving_into_a_human_is_a_human_collision() -> None:
+    env = SocialNavEnv(n_humans=1)
+    env.reset(seed=0)
+    human = (env.room_size - 0.32, 5.0)  # pinned against the right wall: it cannot get away
+    env._human_pos[0] = human
+    env._human_bodies[0].position = human
+    env._human_goals[0] = human
+    env._robot_pos = np.array([env.room_size - 2.0, 5.0])
+    env._robot_body.position = tuple(env._robot_pos)
+    env.goals[0] = (1.5, 1.5)
+    env._forces = env._compute_forces()
+    for _ in range(30):
+        _, _, terminated, _, info = env.step(np.array([1.0, 0.0, -1.0], np.float32))
+        if terminated:
+            break
+    assert info["collision_human"] == 1.0 and info["collision_wall"] == 0.0 and terminated
+    assert info["min_human_distance"] < 0.01

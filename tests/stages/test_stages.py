@@ -1,0 +1,325 @@
+"""Every stage through its Typer command, chained on the smoke profile, plus bad inputs."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from stages.cli import app
+from tests.conftest import ROOT
+
+# Wide enough that Typer's error panel does not wrap long tmp paths.
+runner = CliRunner(env={"COLUMNS": "400", "TERMINAL_WIDTH": "400"})
+
+
+def run(*args: str):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("stages")
+    shutil.copy(ROOT / "profiles" / "smoke.yaml", d / "params.yaml")
+    return d
+
+
+@pytest.fixture(scope="module")
+def pipeline(workdir: Path) -> Path:
+    d, p = workdir, workdir / "params.yaml"
+    steps = [
+        (
+            "train-baseline",
+            "--task",
+            "lunar",
+            "--out",
+            d / "baseline",
+            "--curve",
+            d / "bc.tsv",
+            "--metrics",
+            d / "m_base.json",
+        ),
+        (
+            "sample-rollouts",
+            "--task",
+            "lunar",
+            "--baseline",
+            d / "baseline",
+            "--out",
+            d / "r.npz",
+            "--metrics",
+            d / "m_roll.json",
+        ),
+        (
+            "make-queries",
+            "--task",
+            "lunar",
+            "--rollouts",
+            d / "r.npz",
+            "--out",
+            d / "q.parquet",
+            "--metrics",
+            d / "m_q.json",
+        ),
+        (
+            "label",
+            "--task",
+            "lunar",
+            "--rollouts",
+            d / "r.npz",
+            "--queries",
+            d / "q.parquet",
+            "--out",
+            d / "l.parquet",
+            "--metrics",
+            d / "m_l.json",
+        ),
+        (
+            "fit-reward",
+            "--task",
+            "lunar",
+            "--rollouts",
+            d / "r.npz",
+            "--queries",
+            d / "q.parquet",
+            "--labels",
+            d / "l.parquet",
+            "--out",
+            d / "rh.pt",
+            "--metrics",
+            d / "m_fit.json",
+        ),
+    ]
+    for args in steps:
+        res = run(*args, "--params", p)
+        assert res.exit_code == 0, (args[0], res.output)
+    return d
+
+
+def test_each_stage_writes_its_outputs_and_metrics(pipeline: Path) -> None:
+    d = pipeline
+    assert (d / "baseline" / "policy.zip").exists()
+    assert (d / "baseline" / "reward_beta.pt").exists()
+    for m in ("m_base", "m_roll", "m_q", "m_l", "m_fit"):
+        assert json.loads((d / f"{m}.json").read_text())["wall_seconds"] >= 0
+    assert json.loads((d / "m_q.json").read_text())["queries"] == 20
+    assert json.loads((d / "m_l.json").read_text())["labels"] == 20
+
+
+def test_sweep_evaluate_report(pipeline: Path) -> None:
+    d, p = pipeline, pipeline / "params.yaml"
+    params = yaml.safe_load(p.read_text())
+    for o in params["omegas"]:
+        item = f"lunar/wH{o['human']}_s0"
+        res = run(
+            "sweep",
+            "--params",
+            p,
+            "--task",
+            "lunar",
+            "--omega-beta",
+            o["beta"],
+            "--omega-human",
+            o["human"],
+            "--seed",
+            0,
+            "--baseline",
+            d / "baseline",
+            "--reward",
+            d / "rh.pt",
+            "--rollouts",
+            d / "r.npz",
+            "--queries",
+            d / "q.parquet",
+            "--labels",
+            d / "l.parquet",
+            "--out",
+            d / "sweep" / item,
+            "--curve",
+            d / "plots" / "sweep" / f"{item}.tsv",
+            "--metrics",
+            d / "metrics" / "sweep" / f"{item}.json",
+        )
+        assert res.exit_code == 0, res.output
+        res = run(
+            "evaluate",
+            "--params",
+            p,
+            "--task",
+            "lunar",
+            "--omega-beta",
+            o["beta"],
+            "--omega-human",
+            o["human"],
+            "--seed",
+            0,
+            "--policy",
+            d / "sweep" / item,
+            "--baseline",
+            d / "baseline",
+            "--metrics",
+            d / "metrics" / "evaluate" / f"{item}.json",
+            "--recording",
+            d / "rec" / f"{item}.rrd",
+        )
+        assert res.exit_code == 0, res.output
+        ev = json.loads((d / "metrics" / "evaluate" / f"{item}.json").read_text())
+        assert ev["episodes"] == 2 and ev["omega_human"] == o["human"]
+        assert (d / "rec" / f"{item}.rrd").stat().st_size > 0
+    (d / "plots" / "train_baseline").mkdir(parents=True)
+    shutil.copy(d / "bc.tsv", d / "plots" / "train_baseline" / "lunar.tsv")
+    for stage, src in (("train_baseline", "m_base"), ("fit_reward", "m_fit")):
+        (d / "metrics" / stage).mkdir(parents=True, exist_ok=True)
+        shutil.copy(d / f"{src}.json", d / "metrics" / stage / "lunar.json")
+    res = run(
+        "report",
+        "--params",
+        p,
+        "--out",
+        d / "index.html",
+        "--metrics",
+        d / "rep.json",
+        "--metrics-pattern",
+        f"{d}/metrics/{{stage}}/{{item}}.json",
+        "--curve-pattern",
+        f"{d}/plots/{{stage}}/{{item}}.tsv",
+    )
+    assert res.exit_code == 0, res.output
+    html = (d / "index.html").read_text()
+    assert "Table I" in html and "<svg" in html and "http" not in html.split("<svg")[0]
+
+
+def test_bad_omega_is_one_clear_error(pipeline: Path) -> None:
+    d = pipeline
+    res = run(
+        "sweep",
+        "--params",
+        d / "params.yaml",
+        "--task",
+        "lunar",
+        "--omega-beta",
+        0.5,
+        "--omega-human",
+        0.6,
+        "--seed",
+        0,
+        "--baseline",
+        d / "baseline",
+        "--reward",
+        d / "rh.pt",
+        "--rollouts",
+        d / "r.npz",
+        "--queries",
+        d / "q.parquet",
+        "--labels",
+        d / "l.parquet",
+        "--out",
+        d / "x",
+        "--curve",
+        d / "x.tsv",
+        "--metrics",
+        d / "x.json",
+    )
+    assert res.exit_code == 2
+    assert "--omega-beta/--omega-human" in res.output and "must be 1" in res.output
+    assert not (d / "x").exists()
+
+
+def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) -> None:
+    d = pipeline
+    res = run(
+        "make-queries",
+        "--params",
+        d / "params.yaml",
+        "--task",
+        "hopper",
+        "--rollouts",
+        d / "r.npz",
+        "--out",
+        tmp_path / "q.parquet",
+        "--metrics",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 2 and "--task 'hopper' is not in 'tasks'" in res.output
+    bad = tmp_path / "params.yaml"
+    bad.write_text((d / "params.yaml").read_text().replace("error_rate: 0.1", "error_rate: 2"))
+    res = run(
+        "label",
+        "--params",
+        bad,
+        "--task",
+        "lunar",
+        "--rollouts",
+        d / "r.npz",
+        "--queries",
+        d / "q.parquet",
+        "--out",
+        tmp_path / "l.parquet",
+        "--metrics",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 2 and "label.error_rate = 2" in res.output
+    assert not (tmp_path / "l.parquet").exists()
+
+
+def test_corrupt_model_file_leaves_outputs_untouched(pipeline: Path, tmp_path: Path) -> None:
+    d = pipeline
+    bad = tmp_path / "rh.pt"
+    bad.write_bytes(b"\x00garbage")
+    out = tmp_path / "sweep"
+    out.mkdir()
+    (out / "keep.txt").write_text("previous result")
+    res = run(
+        "sweep",
+        "--params",
+        d / "params.yaml",
+        "--task",
+        "lunar",
+        "--omega-beta",
+        1.0,
+        "--omega-human",
+        0.0,
+        "--seed",
+        0,
+        "--baseline",
+        d / "baseline",
+        "--reward",
+        bad,
+        "--rollouts",
+        d / "r.npz",
+        "--queries",
+        d / "q.parquet",
+        "--labels",
+        d / "l.parquet",
+        "--out",
+        out,
+        "--curve",
+        tmp_path / "c.tsv",
+        "--metrics",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 2 and "rh.pt: not a readable reward model" in res.output
+    assert (out / "keep.txt").read_text() == "previous result"
+
+
+def test_missing_input_file_fails_before_work(tmp_path: Path) -> None:
+    res = run(
+        "label",
+        "--params",
+        ROOT / "profiles" / "smoke.yaml",
+        "--task",
+        "lunar",
+        "--rollouts",
+        tmp_path / "nope.npz",
+        "--queries",
+        tmp_path / "q.parquet",
+        "--out",
+        tmp_path / "l.parquet",
+        "--metrics",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 2 and "does not exist" in res.output

@@ -1,0 +1,88 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from prefpipe.config import PPOConfig, TaskConfig
+from prefpipe.reward_model import RewardEnsemble
+from prefpipe.tasks import get_task
+from prefpipe.training import make_ppo, make_venv
+from prefpipe.wrappers import EnvReward, LearnedReward, Scalarized, absorbing_tail
+
+LUNAR = get_task("lunar")
+TINY = TaskConfig(ppo=PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,)))
+
+
+class Const:
+    """A reward of ``value`` on every step and ``absorbing_value`` on absorbing steps."""
+
+    def __init__(self, value: float, absorbing_value: float = 0.0):
+        self.value, self.absorbing_value = value, absorbing_value
+
+    def __call__(self, obs, act, env_reward):
+        return np.full(len(obs), self.value, np.float32)
+
+    def absorbing(self, terminal_obs):
+        return np.full(len(terminal_obs), self.absorbing_value, np.float32)
+
+
+def test_scalarized_reward_is_the_omega_weighted_sum() -> None:
+    obs = np.zeros((4, 3), np.float32)
+    act = np.zeros((4, 2), np.float32)
+    env_r = np.array([1.0, -2.0, 0.5, 0.0], np.float32)
+    fn = Scalarized(0.25, 0.75, EnvReward(2.0), Const(-1.0, 0.5))
+    np.testing.assert_allclose(fn(obs, act, env_r), 0.25 * 2 * env_r - 0.75)
+    np.testing.assert_allclose(fn.absorbing(obs), 0.75 * 0.5)
+    only_h = Scalarized(0.0, 1.0, Const(float("nan")), Const(0.3))  # a 0-weight term is not run
+    np.testing.assert_allclose(only_h(obs, act, env_r), 0.3)
+
+
+def test_learned_reward_flags_absorbing_inputs() -> None:
+    m = RewardEnsemble(8 + 2 + 1, (8,), 2)
+    obs = np.random.default_rng(0).normal(size=(5, 8)).astype(np.float32)
+    act = np.ones((5, 2), np.float32)
+    fn = LearnedReward(m)
+    with torch.no_grad():
+        real = m(
+            torch.as_tensor(np.concatenate([obs, act, np.zeros((5, 1))], 1), dtype=torch.float32)
+        )
+        absorbing = m(
+            torch.as_tensor(np.concatenate([obs, 0 * act, np.ones((5, 1))], 1), dtype=torch.float32)
+        )
+    np.testing.assert_allclose(fn(obs, act, np.zeros(5)), real.numpy(), atol=1e-6)
+    np.testing.assert_allclose(fn.absorbing(obs), absorbing.numpy(), atol=1e-6)
+
+
+def test_absorbing_tail_counts_discounted_steps_to_the_time_limit() -> None:
+    assert absorbing_tail(1.0, np.array([3]))[0] == 3
+    assert absorbing_tail(0.5, np.array([2]))[0] == pytest.approx(0.5 + 0.25)
+    assert absorbing_tail(0.9, np.array([0]))[0] == 0
+    assert absorbing_tail(0.9, np.array([np.inf]))[0] == pytest.approx(9.0)
+
+
+def test_recorder_episodes_match_what_the_env_returned() -> None:
+    venv, rec = make_venv(LUNAR, TINY, seed=3)
+    model = make_ppo(venv, TINY.ppo, seed=3)
+    model.learn(2 * 64 * 4)
+    assert len(rec.episodes) == len(rec.curve) > 0
+    monitor_returns = [info["r"] for info in model.ep_info_buffer]
+    ours = [c["env_return"] for c in rec.curve]
+    np.testing.assert_allclose(ours[-len(monitor_returns) :], monitor_returns, rtol=1e-4)
+    for ep in rec.episodes:
+        np.testing.assert_array_equal(ep.features[:, 0], ep.obs[:, 0])  # lunar feature x
+        assert ep.terminated == (len(ep.env_reward) < 1000)
+
+
+def test_relabelling_ppo_trains_on_the_learned_reward_with_absorbing_tail() -> None:
+    venv, rec = make_venv(LUNAR, TINY, seed=0)
+    model = make_ppo(venv, TINY.ppo, seed=0)
+    model.reward_fn, model.recorder = Const(0.25, absorbing_value=-1.0), rec
+    model.learn(64 * 2 * 3)
+    steps = rec.last_steps(64)
+    expected = 0.25 + steps.terminal * (
+        -1.0 * absorbing_tail(model.gamma, rec.horizon - steps.length)
+    )
+    # No time-limit truncations at this budget, so the buffer holds exactly our rewards.
+    assert steps.terminal.any()
+    np.testing.assert_allclose(model.rollout_buffer.rewards, expected, rtol=1e-5)
