@@ -148,7 +148,6 @@ stages:
       - task.${item.task}.sweep_steps
       - task.${item.task}.preference_weight
       - task.${item.task}.tie_threshold
-      - task.${item.task}.env_reward_scale
     outs:
       - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
     metrics:

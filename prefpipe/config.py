@@ -66,8 +66,6 @@ class TaskConfig:
     """Weight of R_p in the oracle's R_H = R_beta + preference_weight * R_p."""
     tie_threshold: float = 0.5
     """The oracle answers (0.5, 0.5) when the two segments' R_H sums differ by less than this."""
-    env_reward_scale: float = 0.01
-    """Scale of the env reward in the sweep when ``baseline.reward`` is ``env``."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -75,7 +73,6 @@ class TaskConfig:
         _check(self.sweep_steps >= 0, "sweep_steps", self.sweep_steps, "must be >= 0")
         _check(self.segment_length >= 2, "segment_length", self.segment_length, "must be >= 2")
         _check(self.tie_threshold >= 0, "tie_threshold", self.tie_threshold, "must be >= 0")
-        _check(self.env_reward_scale > 0, "env_reward_scale", self.env_reward_scale, "must be > 0")
 
 
 @dataclass(frozen=True)
@@ -139,9 +136,12 @@ class RewardModelConfig:
     learning_rate: float = 3e-4
     weight_decay: float = 1e-5
     val_fraction: float = 0.2
+    noise_prob: float = 0.1
+    """Chance that an answer is uniformly random, in the Bradley-Terry likelihood."""
     seed: int = 0
 
     def __post_init__(self) -> None:
+        _check(0 <= self.noise_prob < 1, "noise_prob", self.noise_prob, "must be in [0, 1)")
         _check(self.ensemble_size >= 1, "ensemble_size", self.ensemble_size, "must be >= 1")
         _check(all(n >= 1 for n in self.hidden), "hidden", self.hidden, "sizes must be >= 1")
         for name in ("epochs", "refit_epochs", "batch_size"):

@@ -43,7 +43,6 @@ from prefpipe.training import (
     train_with_preferences,
 )
 from prefpipe.wrappers import (
-    EnvReward,
     LearnedReward,
     RewardFn,
     Scalarized,
@@ -94,54 +93,57 @@ def train_baseline(
     curve_path: Path,
     progress: Callable[[str], None] = print,
 ) -> dict[str, Any]:
-    """PPO on R_beta, or on R^_beta learned online from a 0%-error oracle on R_beta.
+    """Step 1: pi_beta, and the tanh baseline reward model R^_beta.
 
-    Writes ``policy.zip`` (and ``reward_beta.pt`` when estimated) into ``out_dir``.
+    ``estimated`` (the paper's choice for Hopper and LunarLander): PPO trains on R^_beta, learned
+    online from a 0%-error oracle on R_beta. ``env``: PPO trains on R_beta itself, while the same
+    oracle labels segments of its training episodes, and R^_beta is fitted on them at the end.
+    Either way the sweep mixes two tanh models of the same scale, as the paper requires.
+    Writes ``policy.zip`` and ``reward_beta.pt`` into ``out_dir``.
     """
     set_single_thread()
     task = get_task(task_name)
     cfg = params.task_config(task_name)
-    seed = params.baseline.seed
-    rng = np.random.default_rng(seed)
-    learner: PreferenceLearner | None = None
-    reward_fn: RewardFn | None = None
-    if params.baseline.reward == "estimated":
-        r_beta = _new_model(params, _input_dim(task, cfg), seed)
-        learner = PreferenceLearner(
-            r_beta, oracle_for(task, params, baseline=True), params.reward_model, cfg.segment_length
-        )
-        reward_fn = LearnedReward(r_beta)
-    venv, rec = make_venv(task, cfg, seed, oracle_weight=cfg.preference_weight)
-    model = make_ppo(venv, cfg.ppo, seed)
-    model.reward_fn, model.recorder = reward_fn, rec
-    fit_info: dict[str, Any] = {}
-    if learner is not None:
-        # Step 1 of the paper when only a heuristic exists: label segments of the initial
-        # (random) policy's rollouts, fit R^_beta, then alternate PPO and refits.
-        n0 = params.baseline.initial_queries
-        collect_episodes(model, venv, rec, min_steps=n0 * cfg.segment_length)
-        learner.query(rec.recent_rollouts(), n0, rng)
-        learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
-        rec.curve.clear()
-        rec.num_steps = 0
-    timing = train_with_preferences(
-        model, rec, cfg.baseline_steps, learner, params.baseline.online, rng, progress
+    bl = params.baseline
+    rng = np.random.default_rng(bl.seed)
+    r_beta = _new_model(params, _input_dim(task, cfg), bl.seed)
+    learner = PreferenceLearner(
+        r_beta, oracle_for(task, params, baseline=True), params.reward_model, cfg.segment_length
     )
+    estimated = bl.reward == "estimated"
+    venv, rec = make_venv(task, cfg, bl.seed, oracle_weight=cfg.preference_weight)
+    model = make_ppo(venv, cfg.ppo, bl.seed)
+    model.reward_fn, model.recorder = (LearnedReward(r_beta) if estimated else None), rec
+    # Label segments of the initial (random) policy's rollouts first; with ``estimated`` fit
+    # R^_beta on them before the first PPO update, then alternate PPO and refits.
+    collect_episodes(model, venv, rec, min_steps=bl.initial_queries * cfg.segment_length)
+    learner.query(rec.recent_rollouts(), bl.initial_queries, rng)
+    if estimated:
+        learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
+    rec.curve.clear()
+    rec.num_steps = 0
+    timing = train_with_preferences(
+        model, rec, cfg.baseline_steps, learner, bl.online, rng, progress, refit=estimated
+    )
+    if not estimated:
+        t0 = time.perf_counter()
+        learner.fit(rng, params.reward_model.epochs, normalize=True, step=model.num_timesteps)
+        timing["fit_seconds"] += time.perf_counter() - t0
     out_dir.mkdir(parents=True, exist_ok=True)
     save_policy(model, venv, out_dir / POLICY_FILE)
-    if learner is not None:
-        learner.model.save(out_dir / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
-        write_tsv(learner.history, out_dir / "reward_fits.tsv")
-        fit_info = {
-            "queries": learner.n_queries,
-            **{f"final_{k}": v for k, v in learner.history[-1].items() if k != "step"},
-        }
+    learner.model.save(out_dir / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
+    write_tsv(learner.history, out_dir / "reward_fits.tsv")
     write_tsv(_curve_rows(rec.curve), curve_path)
+    last_fit = {k: v for k, v in learner.history[-1].items() if k != "step"}
     return {
         "steps": int(model.num_timesteps),
+        "reward": bl.reward,
         **timing,
         **_tail_stats(rec.curve),
-        "reward_model": fit_info,
+        "reward_model": {
+            "queries": learner.n_queries,
+            **{f"final_{k}": v for k, v in last_fit.items()},
+        },
     }
 
 
@@ -387,11 +389,8 @@ def train_sweep_policy(
 
 
 def baseline_reward_fn(params: Params, task_name: str, baseline_dir: Path) -> RewardFn:
-    """R^_beta when the baseline learned one, else the env reward scaled to R^'s range."""
-    path = baseline_dir / REWARD_BETA_FILE
-    if params.baseline.reward == "estimated":
-        return LearnedReward(RewardEnsemble.load(path))
-    return EnvReward(params.task_config(task_name).env_reward_scale)
+    """R^_beta, the baseline stage's tanh reward model."""
+    return LearnedReward(RewardEnsemble.load(baseline_dir / REWARD_BETA_FILE))
 
 
 # --- 7. evaluate --------------------------------------------------------------------------

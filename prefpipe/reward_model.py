@@ -147,6 +147,7 @@ def bradley_terry_loss(
     returns_b: torch.Tensor,
     labels: torch.Tensor,
     weights: torch.Tensor | None = None,
+    noise_prob: float = 0.0,
 ) -> torch.Tensor:
     """Eq. 4: ``-sum zeta_1 log p(a > b) + zeta_2 log p(b > a)``, averaged over labelled queries.
 
@@ -155,9 +156,18 @@ def bradley_terry_loss(
         labels: ``[Q, 2]`` zeta; (0, 0) contributes no gradient, (0.5, 0.5) pulls the returns
             together.
         weights: optional ``[..., Q]`` per-query weights (bootstrap resampling of the ensemble).
+        noise_prob: chance that an answer is uniformly random (Christiano et al. 2017 use 0.1):
+            p = (1 - noise_prob) * p_BT + noise_prob / 2. With a 0%-error oracle this keeps the
+            fit from driving the tanh outputs into saturation, where "landed" and "alive on the
+            ground" both sit at +1 and can no longer be ordered.
     """
     logit = preference_logits(returns_a, returns_b)
-    per_query = -(labels[:, 0] * F.logsigmoid(logit) + labels[:, 1] * F.logsigmoid(-logit))
+    if noise_prob:
+        p_ab = (1 - noise_prob) * torch.sigmoid(logit) + noise_prob / 2
+        log_ab, log_ba = torch.log(p_ab), torch.log1p(-p_ab)
+    else:
+        log_ab, log_ba = F.logsigmoid(logit), F.logsigmoid(-logit)
+    per_query = -(labels[:, 0] * log_ab + labels[:, 1] * log_ba)
     if weights is not None:
         per_query = per_query * weights
     n = labels.sum(dim=1).gt(0).sum().clamp(min=1)
@@ -249,7 +259,7 @@ def fit_reward_model(
             x = torch.cat([xa[b], xb[b]]).reshape(-1, xa.shape[-1])
             r = model.members(x).reshape(model.ensemble_size, 2, len(b), k)
             ra, rb = r[:, 0].sum(-1), r[:, 1].sum(-1)
-            loss = bradley_terry_loss(ra, rb, lab[b], w_all[:, b])
+            loss = bradley_terry_loss(ra, rb, lab[b], w_all[:, b], config.noise_prob)
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -219,12 +219,14 @@ def train_with_preferences(
     online: OnlineConfig,
     rng: np.random.Generator,
     progress: Callable[[str], None] = print,
+    refit: bool = True,
 ) -> dict[str, float]:
     """Trains ``model`` for ``total_steps``, refitting ``learner`` online if it is given.
 
     Every ``online.update_every_steps`` steps, ``online.queries_per_update`` new queries are cut
     from the latest finished episodes, labelled by the learner's source and the reward model is
-    warm-start refitted, until ``online.max_queries`` queries exist.
+    warm-start refitted (unless ``refit`` is False: then queries are only collected, for a fit
+    after training), until ``online.max_queries`` queries exist.
 
     Returns:
         Timing figures: seconds spent in PPO and in reward fitting.
@@ -253,9 +255,11 @@ def train_with_preferences(
             t0 = time.perf_counter()
             n_new = min(online.queries_per_update, online.max_queries - learner.n_queries)
             learner.query(rec.recent_rollouts(), n_new, rng)
-            res = learner.fit(rng, learner.config.refit_epochs, normalize=False, step=done)
+            msg += f"  queries {learner.n_queries}"
+            if refit:
+                res = learner.fit(rng, learner.config.refit_epochs, normalize=False, step=done)
+                msg += f"  val_acc {res.val_accuracy:.2f}"
             t_fit += time.perf_counter() - t0
-            msg += f"  queries {learner.n_queries}  val_acc {res.val_accuracy:.2f}"
         progress(msg)
     return {"ppo_seconds": t_ppo, "fit_seconds": t_fit}
 

@@ -20,10 +20,11 @@ task:
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
     preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
-    env_reward_scale: 0.01   # only with baseline.reward = env
     env_kwargs: {}
 baseline:
-  reward: estimated          # env | estimated (R^_beta from a 0%-error oracle, as the paper)
+  # env: PPO on the env reward; R^_beta fitted on the side from a 0%-error oracle (fast).
+  # estimated: PPO on R^_beta learned online (the paper's choice; see profiles/paper.yaml).
+  reward: env
   seed: 0
   initial_queries: 200
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000}
@@ -36,6 +37,7 @@ reward_model:
   learning_rate: 3.0e-4
   weight_decay: 1.0e-5
   val_fraction: 0.2
+  noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
   seed: 0
 rollouts: {episodes: 60, seed: 1000, deterministic: false}
 queries: {n_queries: 300, rounds: 3, seed: 0}

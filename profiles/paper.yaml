@@ -22,7 +22,6 @@ task:
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
     preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
-    env_reward_scale: 0.01   # only with baseline.reward = env
     env_kwargs: {}
 baseline:
   reward: estimated          # env | estimated (R^_beta from a 0%-error oracle, as the paper)
@@ -38,6 +37,7 @@ reward_model:
   learning_rate: 3.0e-4
   weight_decay: 1.0e-5
   val_fraction: 0.2
+  noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
   seed: 0
 rollouts: {episodes: 60, seed: 1000, deterministic: false}
 queries: {n_queries: 100, rounds: 1, seed: 0}

@@ -17,7 +17,6 @@ task:
     segment_length: 10
     preference_weight: 1.0
     tie_threshold: 0.5
-    env_reward_scale: 0.01
     env_kwargs: {}
 baseline:
   reward: estimated
@@ -33,6 +32,7 @@ reward_model:
   learning_rate: 3.0e-4
   weight_decay: 1.0e-5
   val_fraction: 0.2
+  noise_prob: 0.1
   seed: 0
 rollouts: {episodes: 3, seed: 1000, deterministic: false}
 queries: {n_queries: 20, rounds: 2, seed: 0}

@@ -139,3 +139,14 @@ def test_save_load_roundtrip_and_bad_files(tmp_path) -> None:
         RewardEnsemble.load(other)
     with pytest.raises(DataError, match="not found"):
         RewardEnsemble.load(tmp_path / "missing.pt")
+
+
+def test_noise_prob_bounds_the_loss_of_a_confident_right_answer() -> None:
+    a, b = torch.tensor([100.0]), torch.tensor([0.0])
+    lab = torch.tensor([[1.0, 0.0]])
+    assert float(bradley_terry_loss(a, b, lab)) == pytest.approx(0.0, abs=1e-6)
+    floor = -np.log(1 - 0.1 / 2)
+    assert float(bradley_terry_loss(a, b, lab, noise_prob=0.1)) == pytest.approx(floor, rel=1e-5)
+    # and a confidently wrong answer costs at most -log(noise_prob / 2)
+    wrong = float(bradley_terry_loss(b, a, lab, noise_prob=0.1))
+    assert wrong == pytest.approx(-np.log(0.05), rel=1e-4)
