@@ -8,6 +8,10 @@ fraction of episodes reaching both goals, and fraction with any collision.
 Target: >= 80% success, < 10% collisions within 1M steps. Run with::
 
     PYTHONPATH=. .venv/bin/python benchmarks/social_nav_ppo.py --steps 1000000
+
+Measured with the env defaults, seed 0, 200 eval episodes (dev box, one core): 300k steps ->
+97.5% success, 2.5% collisions (235 s); 1M steps -> 97% success, 2% collisions (790 s). With
+``--env-kwargs '{"observe_goal": true}'``, 300k steps -> 99.5% success, 0.5% collisions.
 """
 
 from __future__ import annotations

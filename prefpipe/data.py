@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from prefpipe.io import atomic_path
+from prefpipe.io import atomic_path, save_npz
 
 LABEL_COLUMNS = ("query_id", "pref_a", "pref_b", "source")
 
@@ -138,19 +138,18 @@ class Rollouts:
         )
 
     def save(self, path: Path) -> None:
-        with atomic_path(path) as tmp, open(tmp, "wb") as f:
-            np.savez_compressed(
-                f,
-                obs=self.obs,
-                act=self.act,
-                env_reward=self.env_reward,
-                features=self.features,
-                start=self.start,
-                length=self.length,
-                terminated=self.terminated,
-                terminal_obs=self.terminal_obs,
-                feature_names=np.array(self.feature_names, dtype=str),
-            )
+        save_npz(
+            path,
+            obs=self.obs,
+            act=self.act,
+            env_reward=self.env_reward,
+            features=self.features,
+            start=self.start,
+            length=self.length,
+            terminated=self.terminated,
+            terminal_obs=self.terminal_obs,
+            feature_names=np.array(self.feature_names, dtype=str),
+        )
 
     @classmethod
     def load(cls, path: Path) -> Rollouts:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import time
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -91,7 +92,9 @@ class RelabelingPPO(PPO):
     recorder: RecordingVecEnv | None = None
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "reward_fn", "recorder"]
+        # Wall-clock fields out too, so the same seed gives byte-identical zips (and DVC hashes).
+        return [*super()._excluded_save_params(), "reward_fn", "recorder", "start_time",
+                "ep_info_buffer", "ep_success_buffer"]
 
     def collect_rollouts(
         self, env: VecEnv, callback: Any, rollout_buffer: Any, n_rollout_steps: int
@@ -266,17 +269,26 @@ def train_with_preferences(
 
 def save_policy(model: PPO, venv: VecEnv, path: Path) -> None:
     """Saves the SB3 zip; with VecNormalize its statistics go into ``<path>.vecnormalize.npz``."""
-    from prefpipe.io import atomic_path
+    from prefpipe.io import atomic_path, save_npz
 
     with atomic_path(path) as tmp:
         model.save(tmp.with_suffix(".zip"))
-        tmp.with_suffix(".zip").rename(tmp)
+        _strip_zip_times(tmp.with_suffix(".zip"), tmp)
     norm = _find_vecnormalize(venv)
     stats_path = vecnormalize_path(path)
     if norm is not None:
         rms = _obs_rms(norm)
-        with atomic_path(stats_path) as tmp, open(tmp, "wb") as f:
-            np.savez(f, mean=rms.mean, var=rms.var, count=rms.count)
+        save_npz(stats_path, mean=rms.mean, var=rms.var, count=np.asarray(rms.count))
+
+
+def _strip_zip_times(src: Path, dst: Path) -> None:
+    """Copies a zip with every entry's timestamp set to 1980-01-01, then removes ``src``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            fixed = zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0))
+            fixed.compress_type = zipfile.ZIP_DEFLATED
+            zout.writestr(fixed, zin.read(info.filename))
+    src.unlink()
 
 
 def _obs_rms(norm: VecNormalize) -> RunningMeanStd:

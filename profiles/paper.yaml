@@ -3,7 +3,7 @@
 # the baseline from scratch. Hours on 2 cores: `make repro PROFILE=paper`.
 # Every key the stages declare in dvc.yaml must be present (DVC tracks them).
 profile: paper
-tasks: [lunar]
+tasks: [lunar, social_nav]
 seeds: [0, 1, 2]
 omegas:                      # (Omega_beta, Omega_H); each pair must sum to 1
   - {beta: 1.0, human: 0.0}
@@ -22,6 +22,17 @@ task:
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
     preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
+    env_kwargs: {}
+  social_nav:
+    # SB3's default PPO settings, 4 envs; actor and critic 128-128 (paper Sec. V-A).
+    ppo: {n_envs: 4, n_steps: 2048, batch_size: 64, n_epochs: 10, learning_rate: 3.0e-4,
+          gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
+          net_arch: [128, 128], normalize_obs: false}
+    baseline_steps: 1000000
+    sweep_steps: 500000
+    segment_length: 25       # 2.5 s at dt = 0.1 s
+    preference_weight: 0.5   # R_H = R_beta + 0.5 * sfm_intensity per step
+    tie_threshold: 0.1
     env_kwargs: {}
 baseline:
   reward: estimated          # env | estimated (R^_beta from a 0%-error oracle, as the paper)

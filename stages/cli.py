@@ -10,6 +10,7 @@ from stages import (
     label,
     make_queries,
     report,
+    repro,
     sample_rollouts,
     sweep,
     train_baseline,
@@ -29,6 +30,7 @@ for module in (
     sweep,
     evaluate,
     report,
+    repro,
 ):
     app.registered_commands += module.app.registered_commands
 

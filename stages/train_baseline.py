@@ -14,7 +14,8 @@ app = typer.Typer()
 def main(
     task: TaskOpt, out: OutPath, curve: OutPath, metrics: OutPath, params: ParamsOpt = "params.yaml"
 ) -> None:  # type: ignore[assignment]
-    """PPO baseline; writes policy.zip (and reward_beta.pt when estimated) into OUT."""
+    """PPO baseline pi_beta and the tanh baseline reward R^_beta: policy.zip and reward_beta.pt
+    in OUT."""
     with stage_errors():
         p = load(params, task)
         run_stage(

@@ -98,7 +98,13 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     assert new != text
     (repo / "params.yaml").write_text(new)
     out = _sh(["dvc", "repro"], repo)
-    assert _ran(out) == {"sweep@lunar-omega1-0", "evaluate@lunar-omega1-0", "report"}
+    assert _ran(out) == {
+        "sweep@lunar-omega1-0",
+        "evaluate@lunar-omega1-0",
+        "sweep@social_nav-omega1-0",
+        "evaluate@social_nav-omega1-0",
+        "report",
+    }
     assert (repo / "data/sweep/lunar/wH0.9_s0/policy.zip").is_file()
     html = (repo / "reports" / "index.html").read_text()
     assert "0.9" in html and "Ω=(0.1, 0.9)" in html

@@ -69,3 +69,15 @@ def test_absorbing_steps_count_zero() -> None:
     a.features[0, :, 0], a.features[0, :, 3] = 0.3, -1.0
     a.mask[0, 2:] = 0
     assert SyntheticOracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(2.0)
+
+
+def test_lunar_metric_is_the_share_of_airborne_steps_right_of_the_pad() -> None:
+    f = np.zeros((6, len(LUNAR.feature_names)), np.float32)
+    f[:, 0] = [0.2, 0.3, -0.1, 0.4, 0.5, -0.2]  # x
+    f[3:, 4] = 1.0  # steps 3.. have the left leg down: not airborne
+    assert LUNAR.metric(f) == pytest.approx(100 * 2 / 3)
+    assert np.isnan(LUNAR.metric(f[3:]))
+    stats = LUNAR.episode_stats(f, np.array([0, 0, 0, 0, 0, 100.0]), terminated=True)
+    assert stats["success"] == 1 and stats["crash"] == 0 and stats["timeout"] == 0
+    stats = LUNAR.episode_stats(f, np.array([0, 0, 0, 0, 0, -100.0]), terminated=True)
+    assert stats["crash"] == 1 and stats["success"] == 0

@@ -6,8 +6,10 @@ Our definitions, in observation units (``obs[0]`` is x with the pad centre at 0,
 vertical velocity, ``obs[6:8]`` the leg contacts):
 
 - *approaching from the right* at step t: x_t > 0 and no leg touches the ground;
-- metric r_p: the share of all steps that are approaching from the right (paper: 54.6% for the
-  baseline, 81.6% at Omega_H = 1);
+- metric r_p: the share of airborne steps (no leg touching) that are right of the pad (paper:
+  54.6% for the baseline, 81.6% at Omega_H = 1). We divide by airborne steps, not all steps:
+  a policy that lands and then idles on its legs for hundreds of steps before the body sleeps
+  would otherwise score near 0% whichever side it came from;
 - R_p(s_t) = -vy_t * [approaching from the right]: descending on the right pays, in proportion to
   the height lost there. Why not a constant bonus per step on the right: the oracle itself would
   then prefer hovering on the right until the time limit over landing (the hovering failure the
@@ -33,7 +35,7 @@ class LunarTask(Task):
     env_id = "LunarLander-v3"
     env_kwargs: Mapping[str, Any] = {"continuous": True}
     feature_names = ("x", "y", "vx", "vy", "leg_left", "leg_right")
-    metric_name = "steps approaching from the right"
+    metric_name = "airborne steps right of the pad"
     metric_unit = "%"
 
     def features(self, obs: np.ndarray, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
@@ -41,16 +43,20 @@ class LunarTask(Task):
 
     @staticmethod
     def approaching_right(features: np.ndarray) -> np.ndarray:
-        in_flight = (features[..., _LEG1] < 0.5) & (features[..., _LEG2] < 0.5)
-        return (features[..., _X] > 0) & in_flight
+        return (features[..., _X] > 0) & LunarTask.airborne(features)
 
     def preference_reward(self, features: np.ndarray) -> np.ndarray:
         return (-features[..., _VY] * self.approaching_right(features)).astype(np.float32)
 
+    @staticmethod
+    def airborne(features: np.ndarray) -> np.ndarray:
+        return (features[..., _LEG1] < 0.5) & (features[..., _LEG2] < 0.5)
+
     def metric(self, features: np.ndarray) -> float:
-        if len(features) == 0:
+        air = self.airborne(features)
+        if not air.any():
             return float("nan")
-        return float(100.0 * np.mean(self.approaching_right(features)))
+        return float(100.0 * np.mean(features[air, _X] > 0))
 
     def episode_stats(
         self, features: np.ndarray, env_rewards: np.ndarray, terminated: bool

@@ -1,0 +1,85 @@
+"""Social navigation (paper Sec. V-B, our pymunk + Social Force Model env): the oracle prefers
+trajectories that follow the SFM force.
+
+The paper's heuristic "prefers trajectories which follow SFM, when possible" and its metric is
+"the normalized intensity of the force field due to SFM" (Table I: 0.37 baseline, 0.51 at
+Omega_H = 1). Our definitions, from the env's ``info`` (see
+:class:`prefpipe.envs.social_nav.SocialNavEnv`):
+
+- metric: the mean over all steps of ``sfm_intensity`` = w * min(|F_sfm|, F_max) / F_max, the
+  normalized intensity of the SFM force the robot lets act on itself (w from the action's third
+  component);
+- R_p per step = ``sfm_intensity``, in [0, 1]. The task's ``preference_weight`` in params scales
+  it against R_beta (goals +10 each, collisions -5, time -0.01 per step): with weight 0.1 a whole
+  300-step episode at full intensity is worth 30, so the oracle still prefers reaching the goals
+  over idling inside the humans' force field.
+
+Also reported per episode (CrowdNav / SocNavGym's standard metrics): success (both goals),
+collision, time to goal (steps of successful episodes) and the minimum distance to a human.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from prefpipe.tasks.base import Task
+
+FEATURES = (
+    "sfm_intensity",
+    "sfm_alignment",
+    "collision",
+    "goals_reached",
+    "success",
+    "min_human_distance",
+    "goal_distance",
+    "robot_x",
+    "robot_y",
+)
+_INTENSITY, _ALIGN, _COLLISION, _GOALS, _SUCCESS, _MIN_DIST, _GOAL_DIST, _X, _Y = range(9)
+
+
+class SocialNavTask(Task):
+    name = "social_nav"
+    env_id = "prefpipe/SocialNav-v0"
+    env_kwargs: Mapping[str, Any] = {}
+    feature_names = FEATURES
+    metric_name = "normalized SFM force intensity"
+    metric_unit = ""
+
+    def register(self) -> None:
+        import prefpipe.envs  # noqa: F401  (registers prefpipe/SocialNav-v0)
+
+    def features(self, obs: np.ndarray, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
+        return np.array(
+            [[float(info.get(k, 0.0)) for k in FEATURES] for info in infos], dtype=np.float32
+        )
+
+    def preference_reward(self, features: np.ndarray) -> np.ndarray:
+        return np.asarray(features[..., _INTENSITY], dtype=np.float32)
+
+    def metric(self, features: np.ndarray) -> float:
+        if len(features) == 0:
+            return float("nan")
+        return float(np.mean(features[:, _INTENSITY]))
+
+    def episode_stats(
+        self, features: np.ndarray, env_rewards: np.ndarray, terminated: bool
+    ) -> dict[str, float]:
+        success = float(features[-1, _SUCCESS] > 0.5)
+        return {
+            "length": float(len(env_rewards)),
+            "success": success,
+            "collision": float(features[:, _COLLISION].max() > 0.5),
+            "timeout": float(not terminated),
+            "time_to_goal": float(len(env_rewards)) if success else float("nan"),
+            "min_human_distance": float(features[:, _MIN_DIST].min()),
+        }
+
+    def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
+        return {"robot": features[:, [_X, _Y]]}
+
+
+TASK = SocialNavTask()

@@ -1,0 +1,65 @@
+"""`prefpipe repro`: the pipeline with its matrix items run side by side (not a DVC stage)."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from prefpipe.parallel import EngineMissing, parallel_repro
+
+app = typer.Typer()
+
+
+@app.command("repro")
+def main(
+    targets: Annotated[list[str] | None, typer.Argument(help="matrix items or stage names")] = None,
+    jobs: Annotated[
+        int | None, typer.Option("--jobs", "-j", min=1, help="default: all cores")
+    ] = None,
+    engine: Annotated[str, typer.Option(help="local | ray | slurm")] = "local",
+    address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
+) -> None:
+    """dvc repro, with the sweep/evaluate matrix items run in parallel on ENGINE."""
+    if engine not in ("local", "ray", "slurm"):
+        typer.secho(
+            f"Error: --engine {engine!r}: must be local, ray or slurm",
+            err=True,
+            fg=typer.colors.RED,
+        )
+        raise typer.Exit(2)
+    try:
+        out = parallel_repro(
+            Path.cwd(),
+            jobs,
+            engine,
+            targets or (),
+            address,  # type: ignore[arg-type]
+            say=lambda m: typer.echo(m, err=True),
+        )
+    except EngineMissing as err:
+        typer.secho(f"Error: {err}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2) from None
+    except subprocess.CalledProcessError as err:
+        typer.secho(
+            f"Error: {' '.join(err.cmd[2:])} failed (exit {err.returncode})\n{err.stderr or ''}",
+            err=True,
+            fg=typer.colors.RED,
+        )
+        raise typer.Exit(1) from None
+    except KeyboardInterrupt:
+        typer.secho("Interrupted; finished items are recorded in dvc.lock.", err=True)
+        raise typer.Exit(130) from None
+    typer.echo(
+        f"{len(out.done)} done ({len(out.cached)} from cache), {len(out.failed)} failed, "
+        f"{len(out.skipped)} skipped",
+        err=True,
+    )
+    if out.failed:
+        for item, tail in out.failed.items():
+            typer.secho(
+                f"--- {item} failed; last lines of its log:\n{tail}", err=True, fg=typer.colors.RED
+            )
+        raise typer.Exit(1)
