@@ -168,7 +168,7 @@ stages:
       prefpipe evaluate --params params.yaml --task ${item.task}
       --omega-beta ${item.omega.beta} --omega-human ${item.omega.human} --seed ${item.seed}
       --policy data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
-      --baseline data/baseline/${item.task}
+      --baseline data/baseline/${item.task} --reward data/reward/${item.task}/reward_human.pt
       --metrics reports/metrics/evaluate/${item.task}/wH${item.omega.human}_s${item.seed}.json
       --recording reports/recordings/${item.task}/wH${item.omega.human}_s${item.seed}.rrd
     deps:
@@ -176,6 +176,7 @@ stages:
       - prefpipe/recording.py
       - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
       - data/baseline/${item.task}
+      - data/reward/${item.task}/reward_human.pt
     params:
       - evaluate
       - task.${item.task}.preference_weight

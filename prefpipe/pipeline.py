@@ -401,6 +401,7 @@ def evaluate_policy(
     item: SweepItem,
     policy_dir: Path,
     baseline_dir: Path,
+    reward_human: Path,
     recording_path: Path | None,
 ) -> dict[str, Any]:
     """Step 7: fixed-seed episodes; true, oracle and learned returns, the metric, outcomes."""
@@ -410,7 +411,9 @@ def evaluate_policy(
     cfg = params.task_config(item.task)
     ev = params.evaluate
     eps = run_policy(task, cfg, policy_dir / POLICY_FILE, ev.episodes, ev.seed, ev.deterministic)
-    r_human = RewardEnsemble.load(policy_dir / REWARD_HUMAN_FILE)
+    # The Pareto view needs one yardstick for every policy: the fit_reward stage's R^_H (each
+    # sweep item refits its own copy online, which would make J_H incomparable across Omegas).
+    r_human = RewardEnsemble.load(reward_human)
     r_beta = baseline_reward_fn(params, item.task, baseline_dir)
     horizon = _horizon(task, cfg)
     per_ep = []

@@ -93,8 +93,14 @@ class RelabelingPPO(PPO):
 
     def _excluded_save_params(self) -> list[str]:
         # Wall-clock fields out too, so the same seed gives byte-identical zips (and DVC hashes).
-        return [*super()._excluded_save_params(), "reward_fn", "recorder", "start_time",
-                "ep_info_buffer", "ep_success_buffer"]
+        return [
+            *super()._excluded_save_params(),
+            "reward_fn",
+            "recorder",
+            "start_time",
+            "ep_info_buffer",
+            "ep_success_buffer",
+        ]
 
     def collect_rollouts(
         self, env: VecEnv, callback: Any, rollout_buffer: Any, n_rollout_steps: int

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from prefpipe.pipeline import evaluate_policy, sweep_item
-from stages.common import InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+from stages.common import InDir, InFile, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
 
 app = typer.Typer()
 
@@ -20,6 +20,7 @@ def main(
     seed: Annotated[int, typer.Option()],
     policy: InDir,
     baseline: InDir,
+    reward: InFile,
     metrics: OutPath,
     recording: OutPath,
     params: ParamsOpt = "params.yaml",  # type: ignore[assignment]
@@ -36,5 +37,6 @@ def main(
             item,
             policy,
             baseline,
+            reward,
             recording,
         )

@@ -24,7 +24,9 @@ def run(*args: str):
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("stages")
-    shutil.copy(ROOT / "profiles" / "smoke.yaml", d / "params.yaml")
+    params = yaml.safe_load((ROOT / "profiles" / "smoke.yaml").read_text())
+    params["tasks"] = ["lunar"]  # the chain below runs one task; the e2e test runs them all
+    (d / "params.yaml").write_text(yaml.safe_dump(params))
     return d
 
 
@@ -161,6 +163,8 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
             d / "sweep" / item,
             "--baseline",
             d / "baseline",
+            "--reward",
+            d / "rh.pt",
             "--metrics",
             d / "metrics" / "evaluate" / f"{item}.json",
             "--recording",
