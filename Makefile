@@ -7,7 +7,7 @@ BIN := $(CURDIR)/$(VENV)/bin
 export PATH := $(BIN):$(PATH)
 PROFILE ?=
 
-.PHONY: venv repro test lint bench clean-venv
+.PHONY: venv repro test lint bench clean-venv system-deps
 
 venv: $(VENV)/.installed
 
@@ -24,7 +24,14 @@ repro: venv
 	dvc repro
 	@echo "Report: reports/index.html"
 
-test: venv
+# Debian's Chromium and its driver, for the labelling page's browser test (root or sudo).
+system-deps:
+	@command -v chromium >/dev/null && command -v chromedriver >/dev/null || { \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium chromium-driver; }
+
+test: venv system-deps
 	ruff check .
 	ruff format --check .
 	mypy

@@ -10,6 +10,9 @@ stages:
         --metrics reports/metrics/train_baseline/${item}.json
       deps:
         - stages/train_baseline.py
+        - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/data.py
         - prefpipe/training.py
         - prefpipe/wrappers.py
         - prefpipe/reward_model.py
@@ -43,6 +46,8 @@ stages:
         --metrics reports/metrics/sample_rollouts/${item}.json
       deps:
         - stages/sample_rollouts.py
+        - prefpipe/pipeline.py
+        - prefpipe/training.py
         - data/baseline/${item}
         - prefpipe/tasks
       params:
@@ -63,6 +68,7 @@ stages:
         --metrics reports/metrics/make_queries/${item}.json
       deps:
         - stages/make_queries.py
+        - prefpipe/pipeline.py
         - prefpipe/data.py
         - data/rollouts/${item}.npz
       params:
@@ -74,26 +80,94 @@ stages:
         - reports/metrics/make_queries/${item}.json:
             cache: false
 
+  render_queries:
+    foreach: ${tasks}
+    do:
+      cmd: >-
+        prefpipe render-queries --params params.yaml --task ${item}
+        --rollouts data/rollouts/${item}.npz --queries data/queries/${item}.parquet
+        --out data/clips/${item} --metrics reports/metrics/render_queries/${item}.json
+      deps:
+        - stages/render_queries.py
+        - prefpipe/pipeline.py
+        - prefpipe/clips.py
+        - data/rollouts/${item}.npz
+        - data/queries/${item}.parquet
+      params:
+        - human.render_rounds
+        - rollouts.seed
+        - task.${item}.segment_length
+        - task.${item}.clip_fps
+        - task.${item}.env_kwargs
+      outs:
+        - data/clips/${item}
+      metrics:
+        - reports/metrics/render_queries/${item}.json:
+            cache: false
+
+  export_hits:
+    foreach: ${tasks}
+    do:
+      cmd: >-
+        prefpipe export-hits --params params.yaml --task ${item}
+        --queries data/queries/${item}.parquet --out data/hits/${item}
+        --metrics reports/metrics/export_hits/${item}.json
+      deps:
+        - stages/render_queries.py
+        - prefpipe/hits.py
+        - data/queries/${item}.parquet
+      params:
+        - human.render_rounds
+        - human.base_url
+        - human.instructions
+      outs:
+        - data/hits/${item}
+      metrics:
+        - reports/metrics/export_hits/${item}.json:
+            cache: false
+
   label:
     foreach: ${tasks}
     do:
       cmd: >-
-        prefpipe label --params params.yaml --task ${item}
+        prefpipe label make --params params.yaml --task ${item}
         --rollouts data/rollouts/${item}.npz --queries data/queries/${item}.parquet
-        --out data/labels/${item}.parquet --metrics reports/metrics/label/${item}.json
+        --human data/human/${item} --out data/labels/${item}
+        --metrics reports/metrics/label/${item}.json
       deps:
         - stages/label.py
+        - prefpipe/pipeline.py
         - prefpipe/oracle.py
+        - prefpipe/mturk.py
         - data/rollouts/${item}.npz
         - data/queries/${item}.parquet
+        - data/human/${item}
       params:
         - label
+        - human.aggregate
         - task.${item}.preference_weight
         - task.${item}.tie_threshold
       outs:
-        - data/labels/${item}.parquet
+        - data/labels/${item}
       metrics:
         - reports/metrics/label/${item}.json:
+            cache: false
+
+  ztest:
+    foreach: ${tasks}
+    do:
+      cmd: >-
+        prefpipe ztest --params params.yaml --task ${item} --labels data/labels/${item}
+        --metrics reports/metrics/ztest/${item}.json
+      deps:
+        - stages/ztest.py
+        - prefpipe/pipeline.py
+        - prefpipe/agreement.py
+        - data/labels/${item}
+      params:
+        - label.error_rate
+      metrics:
+        - reports/metrics/ztest/${item}.json:
             cache: false
 
   fit_reward:
@@ -102,14 +176,15 @@ stages:
       cmd: >-
         prefpipe fit-reward --params params.yaml --task ${item}
         --rollouts data/rollouts/${item}.npz --queries data/queries/${item}.parquet
-        --labels data/labels/${item}.parquet --out data/reward/${item}/reward_human.pt
+        --labels data/labels/${item}/labels.parquet --out data/reward/${item}/reward_human.pt
         --metrics reports/metrics/fit_reward/${item}.json
       deps:
         - stages/fit_reward.py
+        - prefpipe/pipeline.py
         - prefpipe/reward_model.py
         - data/rollouts/${item}.npz
         - data/queries/${item}.parquet
-        - data/labels/${item}.parquet
+        - data/labels/${item}
       params:
         - reward_model
       outs:
@@ -128,19 +203,22 @@ stages:
       --omega-beta ${item.omega.beta} --omega-human ${item.omega.human} --seed ${item.seed}
       --baseline data/baseline/${item.task} --reward data/reward/${item.task}/reward_human.pt
       --rollouts data/rollouts/${item.task}.npz --queries data/queries/${item.task}.parquet
-      --labels data/labels/${item.task}.parquet
+      --labels data/labels/${item.task}/labels.parquet
       --out data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
       --curve reports/plots/sweep/${item.task}/wH${item.omega.human}_s${item.seed}.tsv
       --metrics reports/metrics/sweep/${item.task}/wH${item.omega.human}_s${item.seed}.json
     deps:
       - stages/sweep.py
+      - prefpipe/pipeline.py
+      - prefpipe/reward_model.py
+      - prefpipe/oracle.py
       - prefpipe/training.py
       - prefpipe/wrappers.py
       - data/baseline/${item.task}
       - data/reward/${item.task}/reward_human.pt
       - data/rollouts/${item.task}.npz
       - data/queries/${item.task}.parquet
-      - data/labels/${item.task}.parquet
+      - data/labels/${item.task}
     params:
       - sweep
       - label
@@ -173,6 +251,7 @@ stages:
       --recording reports/recordings/${item.task}/wH${item.omega.human}_s${item.seed}.rrd
     deps:
       - stages/evaluate.py
+      - prefpipe/pipeline.py
       - prefpipe/recording.py
       - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
       - data/baseline/${item.task}
@@ -200,6 +279,7 @@ stages:
       - reports/metrics/fit_reward
       - reports/metrics/sweep
       - reports/metrics/evaluate
+      - reports/metrics/ztest
       - reports/plots
     params:
       - profile

@@ -1,7 +1,7 @@
-# Default profile: what `make repro` runs. LunarLander only; under 30 min on 2 cores.
+# Default profile: what `make repro` runs. LunarLander and social navigation; see README for its cost.
 # Every key the stages declare in dvc.yaml must be present (DVC tracks them).
 profile: default
-tasks: [lunar]
+tasks: [lunar, social_nav]
 seeds: [0]
 omegas:                      # (Omega_beta, Omega_H); each pair must sum to 1
   - {beta: 1.0, human: 0.0}
@@ -15,11 +15,24 @@ task:
     ppo: {n_envs: 16, n_steps: 1024, batch_size: 64, n_epochs: 4, learning_rate: 3.0e-4,
           gamma: 0.999, gae_lambda: 0.98, ent_coef: 0.01, clip_range: 0.2,
           net_arch: [128, 128], normalize_obs: false}
-    baseline_steps: 500000
-    sweep_steps: 150000
+    baseline_steps: 800000
+    sweep_steps: 200000
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
-    preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
+    clip_fps: 20             # clips of 2.5 s for a human (slowed down)
+    preference_weight: 2.0   # R_H = R_beta + 2.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
+    env_kwargs: {}
+  social_nav:
+    # SB3's default PPO settings, 4 envs; actor and critic 128-128 (paper Sec. V-A).
+    ppo: {n_envs: 4, n_steps: 2048, batch_size: 64, n_epochs: 10, learning_rate: 3.0e-4,
+          gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
+          net_arch: [128, 128], normalize_obs: false}
+    baseline_steps: 300000
+    sweep_steps: 100000
+    segment_length: 25       # 2.5 s at dt = 0.1 s
+    clip_fps: 10             # real time: clips of 2.5 s
+    preference_weight: 0.5   # R_H = R_beta + 0.5 * sfm_intensity per step
+    tie_threshold: 0.1
     env_kwargs: {}
 baseline:
   # env: PPO on the env reward; R^_beta fitted on the side from a 0%-error oracle (fast).
@@ -39,9 +52,17 @@ reward_model:
   val_fraction: 0.2
   noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
   seed: 0
-rollouts: {episodes: 60, seed: 1000, deterministic: false}
+rollouts: {episodes: 60, seed: 1000, deterministic: true}
 queries: {n_queries: 300, rounds: 3, seed: 0}
 label: {source: oracle, error_rate: 0.1, seed: 0}
 sweep:
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400}
+human:
+  aggregate: majority        # majority | mean: several workers' answers -> one label
+  render_rounds: [0]         # rounds whose clips and MTurk HIT files are produced
+  base_url: "https://example.com/prefpipe-clips"   # where you host the clips for MTurk
+  instructions: >-
+    Watch both clips. Which robot behaves the way you prefer? Choose left or right; choose
+    can't tell if they seem equally good, and not comparable if the two clips show situations
+    too different to compare.
 evaluate: {episodes: 20, seed: 10000, deterministic: true, record_episodes: 2}

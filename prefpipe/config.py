@@ -66,9 +66,12 @@ class TaskConfig:
     """Weight of R_p in the oracle's R_H = R_beta + preference_weight * R_p."""
     tie_threshold: float = 0.5
     """The oracle answers (0.5, 0.5) when the two segments' R_H sums differ by less than this."""
+    clip_fps: float = 20.0
+    """Frames per second of the query clips: a segment of k steps plays for k / clip_fps s."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        _check(self.clip_fps > 0, "clip_fps", self.clip_fps, "must be > 0")
         _check(self.baseline_steps >= 0, "baseline_steps", self.baseline_steps, "must be >= 0")
         _check(self.sweep_steps >= 0, "sweep_steps", self.sweep_steps, "must be >= 0")
         _check(self.segment_length >= 2, "segment_length", self.segment_length, "must be >= 2")
@@ -186,12 +189,40 @@ class LabelConfig:
     """Stage 4: who answers the queries."""
 
     source: Literal["oracle", "human"] = "oracle"
+    """``oracle``: the synthetic oracle labels every query. ``human``: the answers imported from
+    ``data/human/<task>/*.csv`` (MTurk batch results or the local labelling page) are the labels,
+    and the sweep collects no oracle queries online."""
     error_rate: float = 0.1
     """Probability that the synthetic oracle flips a strict preference (paper: 10%)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
         _check(0 <= self.error_rate < 1, "error_rate", self.error_rate, "must be in [0, 1)")
+
+
+@dataclass(frozen=True)
+class HumanConfig:
+    """Human studies: query clips, MTurk HITs, and how imported answers become labels."""
+
+    aggregate: Literal["majority", "mean"] = "majority"
+    """How several workers' answers to one query become one label."""
+    render_rounds: tuple[int, ...] = (0,)
+    """Rounds of the query table whose clips and HIT files are produced."""
+    base_url: str = "https://example.com/prefpipe-clips"
+    """Where you will host the clips for MTurk; the HIT input CSV builds the clip URLs from it."""
+    instructions: str = (
+        "Watch both clips. Which robot behaves the way you prefer? Choose left or right; "
+        "choose can't tell if they seem equally good, and not comparable if the two clips show "
+        "situations too different to compare."
+    )
+
+    def __post_init__(self) -> None:
+        _check(
+            all(r >= 0 for r in self.render_rounds),
+            "render_rounds",
+            self.render_rounds,
+            "rounds are numbered from 0",
+        )
 
 
 @dataclass(frozen=True)
@@ -256,6 +287,7 @@ class Params:
     queries: QueriesConfig = field(default_factory=QueriesConfig)
     label: LabelConfig = field(default_factory=LabelConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
+    human: HumanConfig = field(default_factory=HumanConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
 
     def __post_init__(self) -> None:
@@ -278,6 +310,13 @@ class Params:
             list(self.seeds),
             "seeds must be distinct",
         )
+        for r in self.human.render_rounds:
+            _check(
+                r < self.queries.rounds,
+                "human.render_rounds",
+                list(self.human.render_rounds),
+                f"round {r} does not exist (queries.rounds = {self.queries.rounds})",
+            )
         humans = [o.human for o in self.omegas]
         _check(
             len(set(humans)) == len(humans),

@@ -336,10 +336,13 @@ def join_labels(queries: pd.DataFrame, labels: pd.DataFrame, labels_path: Path) 
         row = int(np.flatnonzero(labels["query_id"].to_numpy() == unknown[0])[0]) + 2
         raise DataError(f"{labels_path}: row {row}: query_id {unknown[0]} is not in the queries")
     prefs = labels[["pref_a", "pref_b"]].to_numpy(dtype=float)
-    bad = np.flatnonzero(~np.isin(prefs, (0.0, 0.5, 1.0)).all(axis=1) | (prefs.sum(axis=1) > 1))
+    # (1,0), (0,1), (0.5,0.5), (0,0), or a soft label (p, 1-p) from averaging several answers.
+    total = prefs.sum(axis=1)
+    ok = ((prefs >= 0) & (prefs <= 1)).all(axis=1) & ((np.abs(total - 1) < 1e-6) | (total == 0))
+    bad = np.flatnonzero(~ok)
     if len(bad):
         raise DataError(
             f"{labels_path}: row {int(bad[0]) + 2}: pref_a/pref_b = "
-            f"{tuple(prefs[bad[0]].tolist())} is not (1,0), (0,1), (0.5,0.5) or (0,0)"
+            f"{tuple(prefs[bad[0]].tolist())} is not (1,0), (0,1), (0.5,0.5), (0,0) or (p, 1-p)"
         )
     return queries.merge(labels, on="query_id", how="inner", validate="one_to_one")

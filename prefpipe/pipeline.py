@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,7 @@ from prefpipe.data import (
     reward_input_dim,
     write_table,
 )
-from prefpipe.io import write_json, write_tsv
+from prefpipe.io import atomic_path, write_json, write_tsv
 from prefpipe.oracle import SyntheticOracle
 from prefpipe.reward_model import RewardEnsemble, fit_reward_model
 from prefpipe.tasks import Task, get_task
@@ -223,41 +223,147 @@ def load_queries(path: Path) -> pd.DataFrame:
     return read_table(path, QUERY_COLUMNS)
 
 
-# --- 4. label -----------------------------------------------------------------------------
+# --- 4. label (and the human-study stages around it) --------------------------------------
+
+LABELS_FILE = "labels.parquet"
+"""In a label stage's output folder: the labels the reward model is fitted on."""
+
+
+def render_queries(
+    params: Params, task_name: str, rollouts_path: Path, queries_path: Path, out_dir: Path
+) -> dict[str, Any]:
+    """Both clips of every query in ``human.render_rounds``, replayed from the stored seeds and
+    actions (so a clip shows exactly the stored segment)."""
+    from prefpipe.clips import render_query_clips
+
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    rollouts = Rollouts.load(rollouts_path)
+    queries = load_queries(queries_path)
+    chosen = queries[queries["round"].isin(params.human.render_rounds)]
+    with atomic_path(out_dir) as tmp:
+        paths = render_query_clips(
+            task,
+            rollouts,
+            chosen,
+            cfg.segment_length,
+            params.rollouts.seed,
+            tmp,
+            cfg.clip_fps,
+            cfg.env_kwargs,
+        )
+    return {
+        "clips": len(paths),
+        "queries": len(chosen),
+        "rounds": list(params.human.render_rounds),
+        "clip_seconds": cfg.segment_length / cfg.clip_fps,
+    }
+
+
+def export_hits(
+    params: Params, task_name: str, queries_path: Path, out_dir: Path
+) -> dict[str, Any]:
+    """MTurk HIT input CSVs (one per rendered round) and the HIT HTML template."""
+    from prefpipe.hits import write_hit_input_csv, write_hit_template
+
+    queries = load_queries(queries_path)
+    rows = {}
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir()
+        for r in params.human.render_rounds:
+            rows[f"round{r}"] = write_hit_input_csv(
+                queries, params.human.base_url, task_name, r, tmp / f"round{r}.csv"
+            )
+        write_hit_template(tmp / "hit_template.html", params.human.instructions)
+    return {"hits": rows}
 
 
 def label_queries(
-    params: Params, task_name: str, rollouts_path: Path, queries_path: Path, out_path: Path
+    params: Params,
+    task_name: str,
+    rollouts_path: Path,
+    queries_path: Path,
+    human_dir: Path,
+    out_dir: Path,
 ) -> dict[str, Any]:
-    """Step 4: the synthetic oracle's answers (R_H = R_beta + w R_p, with errors and ties)."""
-    if params.label.source != "oracle":
-        raise DataError(
-            f"label.source = {params.label.source!r}: human labels need the MTurk "
-            "import, which is not part of this build yet"
-        )
+    """Step 4: the labels the reward model learns from, and everything to compare them.
+
+    Writes into ``out_dir``: ``oracle.parquet`` (the synthetic oracle R_H = R_beta + w R_p with
+    its error rate and ties), ``heuristic.parquet`` (the same oracle without errors: what people
+    are compared with), ``human.parquet`` and ``answers.parquet`` (answers imported from every CSV
+    in ``human_dir``, aggregated per query), ``rejects.csv`` (every input row that was not
+    accepted, with its file, line and reason), and ``labels.parquet``: the oracle's or the
+    humans' labels, as ``label.source`` says.
+    """
+    from prefpipe.mturk import import_answers
+
     task = get_task(task_name)
     cfg = params.task_config(task_name)
     rollouts = Rollouts.load(rollouts_path)
     queries = load_queries(queries_path)
     a, b = query_segments(rollouts, queries, cfg.segment_length)
     oracle = oracle_for(task, params, baseline=False)
-    labels = oracle.label(a, b, np.random.default_rng(params.label.seed))
-    table = pd.DataFrame(
-        {
-            "query_id": queries["query_id"],
-            "pref_a": labels[:, 0],
-            "pref_b": labels[:, 1],
-            "source": "oracle",
-            "return_a": oracle.returns(a),
-            "return_b": oracle.returns(b),
-        }
-    )
-    write_table(table, out_path)
+    noisy = oracle.label(a, b, np.random.default_rng(params.label.seed))
+    clean = replace(oracle, error_rate=0.0).label(a, b, np.random.default_rng(params.label.seed))
+
+    def table(labels: np.ndarray, source: str) -> pd.DataFrame:
+        return pd.DataFrame(
+            {
+                "query_id": queries["query_id"],
+                "pref_a": labels[:, 0],
+                "pref_b": labels[:, 1],
+                "source": source,
+                "return_a": oracle.returns(a),
+                "return_b": oracle.returns(b),
+            }
+        )
+
+    csvs = sorted(human_dir.glob("*.csv")) if human_dir.is_dir() else []
+    imported = import_answers(csvs, queries, task_name, params.human.aggregate)
+    human = imported.labels
+    if params.label.source == "human":
+        if human.empty:
+            raise DataError(
+                f"{human_dir}: label.source is 'human' but no accepted answer was "
+                f"found in {len(csvs)} CSV file(s); see the rejects file, or import "
+                "MTurk batch results here"
+            )
+        used = human[["query_id", "pref_a", "pref_b"]].assign(source="human")
+    else:
+        used = table(noisy, "oracle")
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir()
+        write_table(table(noisy, "oracle"), tmp / "oracle.parquet")
+        write_table(table(clean, "heuristic"), tmp / "heuristic.parquet")
+        write_table(human, tmp / "human.parquet")
+        write_table(imported.answers, tmp / "answers.parquet")
+        imported.rejects.to_csv(tmp / "rejects.csv", index=False)
+        write_table(used, tmp / LABELS_FILE)
     return {
-        "labels": len(table),
-        "ties": int((labels[:, 0] == 0.5).sum()),
-        "prefer_a": float((labels[:, 0] == 1).mean()),
+        "labels": len(used),
+        "source": params.label.source,
+        "ties": int((used["pref_a"] == 0.5).sum()),
+        "human_files": len(csvs),
+        "human_rows": imported.n_rows,
+        "human_accepted": len(imported.answers),
+        "human_rejected": len(imported.rejects),
+        "human_queries": len(human),
     }
+
+
+def agreement(params: Params, task_name: str, labels_dir: Path) -> dict[str, Any]:
+    """Step 9: people vs the error-free heuristic on the same queries, with the one-sided
+    proportions Z-test against p0 = 1 - label.error_rate (paper Sec. V-C)."""
+    from prefpipe.agreement import agreement_metrics
+
+    human = read_table(labels_dir / "human.parquet", ("query_id", "pref_a", "pref_b"))
+    if human.empty:
+        return {"human_queries": 0}
+    heuristic = read_table(labels_dir / "heuristic.parquet", ("query_id", "pref_a", "pref_b"))
+    answers = read_table(labels_dir / "answers.parquet", ("query_id", "WorkerId"))
+    out = agreement_metrics(human, heuristic, params.label.error_rate, answers)
+    out["human_queries"] = len(human)
+    return out
 
 
 def load_labelled(

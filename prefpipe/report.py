@@ -179,6 +179,8 @@ def build_report(params: Params, paths: ReportPaths, out_path: Path) -> dict[str
         base_curve = _read_tsv(paths.curve_of("train_baseline", task_name))
         base_metrics = _read_json(paths.metrics_of("train_baseline", task_name))
         fit_metrics = _read_json(paths.metrics_of("fit_reward", task_name))
+        label_metrics = _read_json(paths.metrics_of("label", task_name))
+        ztest = _read_json(paths.metrics_of("ztest", task_name))
         points = [dict(e, omega_human=r["omega"].human) for r in rows for e in r["evals"]]
         checks = _sign_checks(rows, fit_metrics)
         plots = {
@@ -220,6 +222,8 @@ def build_report(params: Params, paths: ReportPaths, out_path: Path) -> dict[str
                 "baseline": base_metrics,
                 "fit": fit_metrics,
                 "checks": checks,
+                "label": label_metrics,
+                "ztest": ztest,
             }
         )
         summary[task_name] = {

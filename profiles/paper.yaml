@@ -20,6 +20,7 @@ task:
     baseline_steps: 1000000
     sweep_steps: 500000
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
+    clip_fps: 20             # clips of 2.5 s for a human (slowed down)
     preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
     env_kwargs: {}
@@ -31,6 +32,7 @@ task:
     baseline_steps: 1000000
     sweep_steps: 500000
     segment_length: 25       # 2.5 s at dt = 0.1 s
+    clip_fps: 10             # real time: clips of 2.5 s
     preference_weight: 0.5   # R_H = R_beta + 0.5 * sfm_intensity per step
     tie_threshold: 0.1
     env_kwargs: {}
@@ -55,4 +57,12 @@ queries: {n_queries: 100, rounds: 1, seed: 0}
 label: {source: oracle, error_rate: 0.1, seed: 0}
 sweep:
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 300}
+human:
+  aggregate: majority        # majority | mean: several workers' answers -> one label
+  render_rounds: [0]         # rounds whose clips and MTurk HIT files are produced
+  base_url: "https://example.com/prefpipe-clips"   # where you host the clips for MTurk
+  instructions: >-
+    Watch both clips. Which robot behaves the way you prefer? Choose left or right; choose
+    can't tell if they seem equally good, and not comparable if the two clips show situations
+    too different to compare.
 evaluate: {episodes: 50, seed: 10000, deterministic: true, record_episodes: 2}

@@ -15,6 +15,7 @@ task:
     baseline_steps: 512
     sweep_steps: 512
     segment_length: 10
+    clip_fps: 10
     preference_weight: 1.0
     tie_threshold: 0.5
     env_kwargs: {}
@@ -25,6 +26,7 @@ task:
     baseline_steps: 512
     sweep_steps: 512
     segment_length: 10
+    clip_fps: 10
     preference_weight: 0.5
     tie_threshold: 0.1
     env_kwargs: {}
@@ -49,4 +51,12 @@ queries: {n_queries: 20, rounds: 2, seed: 0}
 label: {source: oracle, error_rate: 0.1, seed: 0}
 sweep:
   online: {enabled: true, queries_per_update: 5, update_every_steps: 256, max_queries: 30}
+human:
+  aggregate: majority        # majority | mean: several workers' answers -> one label
+  render_rounds: [0]         # rounds whose clips and MTurk HIT files are produced
+  base_url: "https://example.com/prefpipe-clips"   # where you host the clips for MTurk
+  instructions: >-
+    Watch both clips. Which robot behaves the way you prefer? Choose left or right; choose
+    can't tell if they seem equally good, and not comparable if the two clips show situations
+    too different to compare.
 evaluate: {episodes: 2, seed: 10000, deterministic: true, record_episodes: 1}

@@ -9,11 +9,13 @@ from stages import (
     fit_reward,
     label,
     make_queries,
+    render_queries,
     report,
     repro,
     sample_rollouts,
     sweep,
     train_baseline,
+    ztest,
 )
 
 app = typer.Typer(
@@ -25,14 +27,17 @@ for module in (
     train_baseline,
     sample_rollouts,
     make_queries,
+    render_queries,
     label,
     fit_reward,
     sweep,
     evaluate,
     report,
     repro,
+    ztest,
 ):
     app.registered_commands += module.app.registered_commands
+    app.registered_groups += module.app.registered_groups
 
 if __name__ == "__main__":
     app()

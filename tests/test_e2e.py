@@ -39,7 +39,8 @@ def _copy_repo(dst: Path) -> None:
     ).stdout.split()
     for f in files:
         src = ROOT / f
-        if src.is_file() and not f.startswith(("data/", "reports/")) and f != "dvc.lock":
+        outputs = f.startswith(("data/", "reports/")) and not f.startswith("data/human/")
+        if src.is_file() and not outputs and f != "dvc.lock":
             (dst / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / f)
 
@@ -68,22 +69,36 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     assert _ran(out) == set(stages)
 
     params = yaml.safe_load((repo / "params.yaml").read_text())
-    items = [f"lunar/wH{o['human']}_s{s}" for o in params["omegas"] for s in params["seeds"]]
+    tasks = params["tasks"]
+    assert tasks == ["lunar", "social_nav"]
+    items = [
+        f"{t}/wH{o['human']}_s{s}" for t in tasks for o in params["omegas"] for s in params["seeds"]
+    ]
+    per_task = [
+        "data/baseline/{t}/policy.zip",
+        "data/baseline/{t}/reward_beta.pt",
+        "data/rollouts/{t}.npz",
+        "data/queries/{t}.parquet",
+        "data/labels/{t}/labels.parquet",
+        "data/labels/{t}/rejects.csv",
+        "data/reward/{t}/reward_human.pt",
+        "data/hits/{t}/round0.csv",
+    ]
     for path in [
-        "data/baseline/lunar/policy.zip",
-        "data/baseline/lunar/reward_beta.pt",
-        "data/rollouts/lunar.npz",
-        "data/queries/lunar.parquet",
-        "data/labels/lunar.parquet",
-        "data/reward/lunar/reward_human.pt",
+        *[p.format(t=t) for p in per_task for t in tasks],
         "reports/index.html",
         "reports/metrics/report.json",
         *[f"data/sweep/{i}/policy.zip" for i in items],
         *[f"reports/recordings/{i}.rrd" for i in items],
     ]:
         assert (repo / path).is_file(), path
+    for t in tasks:  # the human-study artifacts: both clips of every round-0 query
+        clips = sorted((repo / "data" / "clips" / t).glob("*.mp4"))
+        assert len(clips) == 2 * 10 and all(c.stat().st_size > 0 for c in clips)
+        assert "crowd-form" in (repo / "data" / "hits" / t / "hit_template.html").read_text()
     metrics = list((repo / "reports" / "metrics").rglob("*.json"))
-    assert len(metrics) == 5 + 2 * len(items) + 1
+    # 8 per-task stages, 2 matrix stages, the report
+    assert len(metrics) == 8 * len(tasks) + 2 * len(items) + 1
     for m in metrics:
         assert _finite(json.loads(m.read_text())), m
     shown = _sh(["dvc", "metrics", "show", "--json"], repo)

@@ -33,6 +33,7 @@ def workdir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def pipeline(workdir: Path) -> Path:
     d, p = workdir, workdir / "params.yaml"
+    (d / "human").mkdir()
     steps = [
         (
             "train-baseline",
@@ -69,14 +70,17 @@ def pipeline(workdir: Path) -> Path:
         ),
         (
             "label",
+            "make",
             "--task",
             "lunar",
             "--rollouts",
             d / "r.npz",
             "--queries",
             d / "q.parquet",
+            "--human",
+            d / "human",
             "--out",
-            d / "l.parquet",
+            d / "labels",
             "--metrics",
             d / "m_l.json",
         ),
@@ -89,7 +93,7 @@ def pipeline(workdir: Path) -> Path:
             "--queries",
             d / "q.parquet",
             "--labels",
-            d / "l.parquet",
+            d / "labels" / "labels.parquet",
             "--out",
             d / "rh.pt",
             "--metrics",
@@ -138,7 +142,7 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
             "--queries",
             d / "q.parquet",
             "--labels",
-            d / "l.parquet",
+            d / "labels" / "labels.parquet",
             "--out",
             d / "sweep" / item,
             "--curve",
@@ -176,9 +180,22 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
         assert (d / "rec" / f"{item}.rrd").stat().st_size > 0
     (d / "plots" / "train_baseline").mkdir(parents=True)
     shutil.copy(d / "bc.tsv", d / "plots" / "train_baseline" / "lunar.tsv")
-    for stage, src in (("train_baseline", "m_base"), ("fit_reward", "m_fit")):
+    for stage, src in (("train_baseline", "m_base"), ("fit_reward", "m_fit"), ("label", "m_l")):
         (d / "metrics" / stage).mkdir(parents=True, exist_ok=True)
         shutil.copy(d / f"{src}.json", d / "metrics" / stage / "lunar.json")
+    res = run(
+        "ztest",
+        "--params",
+        p,
+        "--task",
+        "lunar",
+        "--labels",
+        d / "labels",
+        "--metrics",
+        d / "metrics" / "ztest" / "lunar.json",
+    )
+    assert res.exit_code == 0, res.output
+    assert json.loads((d / "metrics" / "ztest" / "lunar.json").read_text())["human_queries"] == 0
     res = run(
         "report",
         "--params",
@@ -220,7 +237,7 @@ def test_bad_omega_is_one_clear_error(pipeline: Path) -> None:
         "--queries",
         d / "q.parquet",
         "--labels",
-        d / "l.parquet",
+        d / "labels" / "labels.parquet",
         "--out",
         d / "x",
         "--curve",
@@ -253,6 +270,7 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
     bad.write_text((d / "params.yaml").read_text().replace("error_rate: 0.1", "error_rate: 2"))
     res = run(
         "label",
+        "make",
         "--params",
         bad,
         "--task",
@@ -261,6 +279,8 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
         d / "r.npz",
         "--queries",
         d / "q.parquet",
+        "--human",
+        d / "human",
         "--out",
         tmp_path / "l.parquet",
         "--metrics",
@@ -298,7 +318,7 @@ def test_corrupt_model_file_leaves_outputs_untouched(pipeline: Path, tmp_path: P
         "--queries",
         d / "q.parquet",
         "--labels",
-        d / "l.parquet",
+        d / "labels" / "labels.parquet",
         "--out",
         out,
         "--curve",
@@ -313,6 +333,7 @@ def test_corrupt_model_file_leaves_outputs_untouched(pipeline: Path, tmp_path: P
 def test_missing_input_file_fails_before_work(tmp_path: Path) -> None:
     res = run(
         "label",
+        "make",
         "--params",
         ROOT / "profiles" / "smoke.yaml",
         "--task",
@@ -321,9 +342,127 @@ def test_missing_input_file_fails_before_work(tmp_path: Path) -> None:
         tmp_path / "nope.npz",
         "--queries",
         tmp_path / "q.parquet",
+        "--human",
+        tmp_path,
         "--out",
         tmp_path / "l.parquet",
         "--metrics",
         tmp_path / "m.json",
     )
     assert res.exit_code == 2 and "does not exist" in res.output
+
+
+def test_human_answers_become_the_labels_and_are_compared(pipeline: Path, tmp_path: Path) -> None:
+    import pandas as pd
+
+    d = pipeline
+    human = tmp_path / "human"
+    human.mkdir()
+    rows = [
+        {
+            "HITId": f"H{q}",
+            "AssignmentId": f"A{q}",
+            "WorkerId": "W1",
+            "AssignmentStatus": "Approved",
+            "WorkTimeInSeconds": 12,
+            "Input.query_id": q,
+            "Input.task": "lunar",
+            "Input.video_left_url": "u",
+            "Input.video_right_url": "v",
+            "Answer.choice": "left" if q % 3 else "cant_tell",
+        }
+        for q in range(10)
+    ]
+    rows.append(dict(rows[0], AssignmentId="A-rej", AssignmentStatus="Rejected"))
+    rows.append(dict(rows[1], AssignmentId="A-unk", **{"Input.query_id": 999}))
+    pd.DataFrame(rows).to_csv(human / "Batch_1_batch_results.csv", index=False)
+    params = yaml.safe_load((d / "params.yaml").read_text())
+    params["label"]["source"] = "human"
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    out = tmp_path / "labels"
+    res = run(
+        "label",
+        "make",
+        "--params",
+        tmp_path / "params.yaml",
+        "--task",
+        "lunar",
+        "--rollouts",
+        d / "r.npz",
+        "--queries",
+        d / "q.parquet",
+        "--human",
+        human,
+        "--out",
+        out,
+        "--metrics",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 0, res.output
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert (m["human_rows"], m["human_accepted"], m["human_rejected"]) == (12, 10, 2)
+    assert m["source"] == "human" and m["labels"] == 10
+    rejects = pd.read_csv(out / "rejects.csv")
+    assert len(rejects) == 2 and rejects["row"].tolist() == [12, 13]
+    labels = pd.read_parquet(out / "labels.parquet")
+    assert set(labels["source"]) == {"human"} and len(labels) == 10
+    res = run(
+        "ztest",
+        "--params",
+        tmp_path / "params.yaml",
+        "--task",
+        "lunar",
+        "--labels",
+        out,
+        "--metrics",
+        tmp_path / "z.json",
+    )
+    assert res.exit_code == 0, res.output
+    z = json.loads((tmp_path / "z.json").read_text())
+    assert z["n"] == 10 and z["cant_tell"] == 4 and z["z"] is not None
+    res = run(
+        "fit-reward",
+        "--params",
+        tmp_path / "params.yaml",
+        "--task",
+        "lunar",
+        "--rollouts",
+        d / "r.npz",
+        "--queries",
+        d / "q.parquet",
+        "--labels",
+        out / "labels.parquet",
+        "--out",
+        tmp_path / "rh.pt",
+        "--metrics",
+        tmp_path / "f.json",
+    )
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "f.json").read_text())["queries"] == 10
+
+
+def test_human_source_without_answers_is_one_clear_error(pipeline: Path, tmp_path: Path) -> None:
+    d = pipeline
+    params = yaml.safe_load((d / "params.yaml").read_text())
+    params["label"]["source"] = "human"
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    res = run(
+        "label",
+        "make",
+        "--params",
+        tmp_path / "params.yaml",
+        "--task",
+        "lunar",
+        "--rollouts",
+        d / "r.npz",
+        "--queries",
+        d / "q.parquet",
+        "--human",
+        d / "human",
+        "--out",
+        tmp_path / "labels",
+        "--metrics",
+        tmp_path / "m.json",
+    )
+    assert res.exit_code == 2 and "no accepted answer" in res.output
+    assert not (tmp_path / "labels").exists()

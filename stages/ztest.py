@@ -1,0 +1,18 @@
+"""Stage 9: agreement of people with the heuristic oracle, one-sided proportions Z-test."""
+
+from __future__ import annotations
+
+import typer
+
+from prefpipe.pipeline import agreement
+from stages.common import InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+
+app = typer.Typer()
+
+
+@app.command("ztest")
+def main(task: TaskOpt, labels: InDir, metrics: OutPath, params: ParamsOpt = "params.yaml") -> None:  # type: ignore[assignment]
+    """Human vs oracle agreement from the label stage's folder LABELS into METRICS."""
+    with stage_errors():
+        p = load(params, task)
+        run_stage(f"ztest@{task}", metrics, agreement, p, task, labels)
