@@ -13,6 +13,7 @@ stages:
         - prefpipe/pipeline.py
         - prefpipe/config.py
         - prefpipe/data.py
+        - prefpipe/io.py
         - prefpipe/training.py
         - prefpipe/wrappers.py
         - prefpipe/reward_model.py
@@ -25,6 +26,7 @@ stages:
         - task.${item}.ppo
         - task.${item}.baseline_steps
         - task.${item}.segment_length
+        - task.${item}.preference_weight
         - task.${item}.env_kwargs
       outs:
         - data/baseline/${item}
@@ -47,11 +49,18 @@ stages:
       deps:
         - stages/sample_rollouts.py
         - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/data.py
+        - prefpipe/io.py
         - prefpipe/training.py
-        - data/baseline/${item}
+        - prefpipe/wrappers.py
         - prefpipe/tasks
+        - prefpipe/envs
+        - data/baseline/${item}
       params:
         - rollouts
+        - task.${item}.ppo
+        - task.${item}.preference_weight
         - task.${item}.env_kwargs
       outs:
         - data/rollouts/${item}.npz
@@ -69,7 +78,9 @@ stages:
       deps:
         - stages/make_queries.py
         - prefpipe/pipeline.py
+        - prefpipe/config.py
         - prefpipe/data.py
+        - prefpipe/io.py
         - data/rollouts/${item}.npz
       params:
         - queries
@@ -90,7 +101,13 @@ stages:
       deps:
         - stages/render_queries.py
         - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/data.py
+        - prefpipe/io.py
         - prefpipe/clips.py
+        - prefpipe/hits.py
+        - prefpipe/tasks
+        - prefpipe/envs
         - data/rollouts/${item}.npz
         - data/queries/${item}.parquet
       params:
@@ -114,6 +131,9 @@ stages:
         --metrics reports/metrics/export_hits/${item}.json
       deps:
         - stages/render_queries.py
+        - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/io.py
         - prefpipe/hits.py
         - data/queries/${item}.parquet
       params:
@@ -137,8 +157,12 @@ stages:
       deps:
         - stages/label.py
         - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/data.py
+        - prefpipe/io.py
         - prefpipe/oracle.py
         - prefpipe/mturk.py
+        - prefpipe/tasks
         - data/rollouts/${item}.npz
         - data/queries/${item}.parquet
         - data/human/${item}
@@ -147,6 +171,7 @@ stages:
         - human.aggregate
         - task.${item}.preference_weight
         - task.${item}.tie_threshold
+        - task.${item}.segment_length
       outs:
         - data/labels/${item}
       metrics:
@@ -162,6 +187,8 @@ stages:
       deps:
         - stages/ztest.py
         - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/data.py
         - prefpipe/agreement.py
         - data/labels/${item}
       params:
@@ -181,12 +208,17 @@ stages:
       deps:
         - stages/fit_reward.py
         - prefpipe/pipeline.py
+        - prefpipe/config.py
+        - prefpipe/data.py
+        - prefpipe/io.py
         - prefpipe/reward_model.py
+        - prefpipe/wrappers.py
         - data/rollouts/${item}.npz
         - data/queries/${item}.parquet
         - data/labels/${item}
       params:
         - reward_model
+        - task.${item}.segment_length
       outs:
         - data/reward/${item}/reward_human.pt
       metrics:
@@ -210,10 +242,15 @@ stages:
     deps:
       - stages/sweep.py
       - prefpipe/pipeline.py
-      - prefpipe/reward_model.py
-      - prefpipe/oracle.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/io.py
       - prefpipe/training.py
       - prefpipe/wrappers.py
+      - prefpipe/reward_model.py
+      - prefpipe/oracle.py
+      - prefpipe/tasks
+      - prefpipe/envs
       - data/baseline/${item.task}
       - data/reward/${item.task}/reward_human.pt
       - data/rollouts/${item.task}.npz
@@ -223,9 +260,12 @@ stages:
       - sweep
       - label
       - reward_model
+      - task.${item.task}.ppo
       - task.${item.task}.sweep_steps
+      - task.${item.task}.segment_length
       - task.${item.task}.preference_weight
       - task.${item.task}.tie_threshold
+      - task.${item.task}.env_kwargs
     outs:
       - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
     metrics:
@@ -252,13 +292,23 @@ stages:
     deps:
       - stages/evaluate.py
       - prefpipe/pipeline.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/io.py
+      - prefpipe/training.py
+      - prefpipe/wrappers.py
+      - prefpipe/reward_model.py
       - prefpipe/recording.py
+      - prefpipe/tasks
+      - prefpipe/envs
       - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
       - data/baseline/${item.task}
       - data/reward/${item.task}/reward_human.pt
     params:
       - evaluate
+      - task.${item.task}.ppo
       - task.${item.task}.preference_weight
+      - task.${item.task}.env_kwargs
     outs:
       - reports/recordings/${item.task}/wH${item.omega.human}_s${item.seed}.rrd
     metrics:
@@ -276,16 +326,23 @@ stages:
       - prefpipe/report.py
       - prefpipe/templates
       - reports/metrics/train_baseline
+      - reports/metrics/sample_rollouts
+      - reports/metrics/make_queries
+      - reports/metrics/render_queries
+      - reports/metrics/export_hits
+      - reports/metrics/label
+      - reports/metrics/ztest
       - reports/metrics/fit_reward
       - reports/metrics/sweep
       - reports/metrics/evaluate
-      - reports/metrics/ztest
       - reports/plots
     params:
       - profile
       - tasks
       - omegas
       - seeds
+      - label
+      - baseline.reward
     outs:
       - reports/index.html:
           cache: false

@@ -415,6 +415,13 @@ def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
 
 def params_from_dict(data: Mapping[str, Any], source: str = "params.yaml") -> Params:
     """Builds and validates :class:`Params` from a parsed YAML mapping."""
+    for i, omega in enumerate(data.get("omegas") or []):
+        for key, value in omega.items() if isinstance(omega, Mapping) else ():
+            if isinstance(value, int) and not isinstance(value, bool):
+                raise ParamsError(
+                    f"{source}: omegas[{i}].{key} = {value}: write it as {value}.0 (DVC names "
+                    "the sweep's artifact paths after the number as written)"
+                )
     try:
         return typing.cast(Params, _build(Params, data, ""))
     except ParamsError as err:

@@ -331,11 +331,28 @@ def read_table(path: Path, required: Sequence[str]) -> pd.DataFrame:
 
 def join_labels(queries: pd.DataFrame, labels: pd.DataFrame, labels_path: Path) -> pd.DataFrame:
     """Queries that have a label, with the label's columns, in query order."""
+    if labels.empty:
+        raise DataError(f"{labels_path}: holds no labels")
     unknown = sorted(set(labels["query_id"]) - set(queries["query_id"]))
     if unknown:
         row = int(np.flatnonzero(labels["query_id"].to_numpy() == unknown[0])[0]) + 2
         raise DataError(f"{labels_path}: row {row}: query_id {unknown[0]} is not in the queries")
-    prefs = labels[["pref_a", "pref_b"]].to_numpy(dtype=float)
+    dup = labels["query_id"].duplicated()
+    if dup.any():
+        row = int(np.flatnonzero(dup.to_numpy())[0]) + 2
+        raise DataError(
+            f"{labels_path}: row {row}: query_id {labels['query_id'].iloc[row - 2]} "
+            "is labelled twice"
+        )
+    prefs_df = labels[["pref_a", "pref_b"]].apply(pd.to_numeric, errors="coerce")
+    nan = prefs_df.isna().any(axis=1).to_numpy()
+    if nan.any():
+        row = int(np.flatnonzero(nan)[0])
+        raise DataError(
+            f"{labels_path}: row {row + 2}: pref_a/pref_b = "
+            f"{tuple(labels[['pref_a', 'pref_b']].iloc[row])} is not a number"
+        )
+    prefs = prefs_df.to_numpy(dtype=float)
     # (1,0), (0,1), (0.5,0.5), (0,0), or a soft label (p, 1-p) from averaging several answers.
     total = prefs.sum(axis=1)
     ok = ((prefs >= 0) & (prefs <= 1)).all(axis=1) & ((np.abs(total - 1) < 1e-6) | (total == 0))

@@ -15,6 +15,10 @@ from typing import Any
 import numpy as np
 
 
+class OutputPathError(ValueError):
+    """An output path cannot be written as asked (a folder where a file goes)."""
+
+
 @contextmanager
 def atomic_path(path: Path | str) -> Iterator[Path]:
     """Yields a temporary path next to ``path``; renames it onto ``path`` only on success.
@@ -31,7 +35,9 @@ def atomic_path(path: Path | str) -> Iterator[Path]:
     try:
         yield tmp
         if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path)
+            if not tmp.is_dir():
+                raise OutputPathError(f"{path}: is a folder; this output is a file")
+            shutil.rmtree(path)  # a folder output replaces the previous folder as a whole
         os.replace(tmp, path)
     finally:
         if tmp.is_dir():

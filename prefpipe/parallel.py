@@ -57,11 +57,12 @@ def _matrix_stage_names(root: Path) -> set[str]:
     return {name for name, st in (spec.get("stages") or {}).items() if "matrix" in st}
 
 
-def plan(root: Path, targets: Sequence[str] = ()) -> Plan:
+def plan(root: Path, targets: Sequence[str] = (), force: bool = False) -> Plan:
     """Reads the DVC graph and status.
 
     Args:
         targets: restrict to these matrix items or stage names (all matrix items by default).
+        force: treat every selected matrix item as stale.
     """
     from dvc.repo import Repo
 
@@ -81,7 +82,7 @@ def plan(root: Path, targets: Sequence[str] = ()) -> Plan:
             below = nx.descendants(graph, s)  # edges point from a stage to its dependencies
             upstream |= {names[d] for d in below if d not in item_set}
             deps[names[s]] = tuple(sorted(names[d] for d in below if d in item_set))
-    stale = _stale(root, list(deps))
+    stale = set(deps) if force else _stale(root, list(deps))
     # An item downstream of a stale one will be stale once that one runs, though status cannot
     # say so yet (its inputs are still the old ones).
     grew = True
@@ -126,8 +127,18 @@ def worker_env() -> dict[str, str]:
     return env
 
 
-def item_command(item: str) -> list[str]:
-    return [sys.executable, "-m", "dvc", "--wait-for-lock", "repro", "--single-item", item]
+def item_command(item: str, force: bool = False) -> list[str]:
+    force_flag = ["--force"] if force else []
+    return [
+        sys.executable,
+        "-m",
+        "dvc",
+        "--wait-for-lock",
+        "repro",
+        "--single-item",
+        *force_flag,
+        item,
+    ]
 
 
 # --- engines ------------------------------------------------------------------------------

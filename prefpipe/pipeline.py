@@ -39,6 +39,7 @@ from prefpipe.training import (
     make_ppo,
     make_venv,
     save_policy,
+    seed_envs,
     set_single_thread,
     train_with_preferences,
 )
@@ -113,6 +114,7 @@ def train_baseline(
     estimated = bl.reward == "estimated"
     venv, rec = make_venv(task, cfg, bl.seed, oracle_weight=cfg.preference_weight)
     model = make_ppo(venv, cfg.ppo, bl.seed)
+    seed_envs(venv, bl.seed)
     model.reward_fn, model.recorder = (LearnedReward(r_beta) if estimated else None), rec
     # Label segments of the initial (random) policy's rollouts first; with ``estimated`` fit
     # R^_beta on them before the first PPO update, then alternate PPO and refits.
@@ -129,10 +131,10 @@ def train_baseline(
         t0 = time.perf_counter()
         learner.fit(rng, params.reward_model.epochs, normalize=True, step=model.num_timesteps)
         timing["fit_seconds"] += time.perf_counter() - t0
-    out_dir.mkdir(parents=True, exist_ok=True)
-    save_policy(model, venv, out_dir / POLICY_FILE)
-    learner.model.save(out_dir / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
-    write_tsv(learner.history, out_dir / "reward_fits.tsv")
+    with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
+        save_policy(model, venv, tmp / POLICY_FILE)
+        learner.model.save(tmp / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
+        write_tsv(learner.history, tmp / "reward_fits.tsv")
     write_tsv(_curve_rows(rec.curve), curve_path)
     last_fit = {k: v for k, v in learner.history[-1].items() if k != "step"}
     return {
@@ -171,12 +173,13 @@ def run_policy(
     """Episodes of a saved policy, one env, episode i reset with seed ``seed + i``."""
     set_single_thread()
     venv, rec = make_venv(task, cfg, seed, n_envs=1)
-    model = load_policy(policy_path, venv)
+    model = load_policy(policy_path, venv, training=False)
     out: list[Episode] = []
     for i in range(episodes):
         venv.seed(seed + i)
         obs = venv.reset()
-        while len(rec.episodes) == len(out):
+        finished = len(rec.curve)  # grows by one per episode (rec.episodes is bounded)
+        while len(rec.curve) == finished:
             action, _ = model.predict(np.asarray(obs), deterministic=deterministic)
             obs, _, _, _ = venv.step(action)
         out.append(rec.episodes[-1])
@@ -416,8 +419,9 @@ def fit_human_reward(
 def reward_sign_stats(model: RewardEnsemble, rollouts: Rollouts) -> dict[str, float]:
     """How a learned reward would pay living on vs. ending an episode.
 
-    The per-step mean of R^ on real steps, against 0 for absorbing steps: a clearly negative mean
-    teaches ending episodes early (crashing), a clearly positive one teaches stalling (hovering).
+    The per-step mean of R^ on real steps against its mean on the absorbing states of the
+    terminated episodes: PPO compares living on (the first) with ending the episode and earning
+    the second until the time limit.
     """
     fn = LearnedReward(model)
     r = fn(rollouts.obs, rollouts.act, rollouts.env_reward)
@@ -460,13 +464,14 @@ def train_sweep_policy(
     task = get_task(item.task)
     cfg = params.task_config(item.task)
     rng = np.random.default_rng([item.seed, round(item.omega.human * 1e6)])
-    r_human = RewardEnsemble.load(reward_human)
+    r_human = RewardEnsemble.load(reward_human, _input_dim(task, cfg))
     baseline_fn = baseline_reward_fn(params, item.task, baseline_dir)
     reward_fn = Scalarized(item.omega.beta, item.omega.human, baseline_fn, LearnedReward(r_human))
     venv, rec = make_venv(task, cfg, seed=item.seed, oracle_weight=cfg.preference_weight)
     model = load_policy(baseline_dir / POLICY_FILE, venv)
     model.reward_fn, model.recorder = reward_fn, rec
     model.set_random_seed(item.seed)
+    seed_envs(venv, item.seed)
     learner = None
     online = params.sweep.online
     if params.label.source == "oracle" and online.enabled and item.omega.human > 0:
@@ -481,13 +486,14 @@ def train_sweep_policy(
         )
         a, b = query_segments(rollouts, joined, cfg.segment_length)
         learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
+    start_steps = model.num_timesteps
     timing = train_with_preferences(model, rec, cfg.sweep_steps, learner, online, rng, progress)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    save_policy(model, venv, out_dir / POLICY_FILE)
-    r_human.save(out_dir / REWARD_HUMAN_FILE, meta={"task": item.task, "kind": "human"})
+    with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
+        save_policy(model, venv, tmp / POLICY_FILE)
+        r_human.save(tmp / REWARD_HUMAN_FILE, meta={"task": item.task, "kind": "human"})
     write_tsv(_curve_rows(rec.curve), curve_path)
     return {
-        "steps": cfg.sweep_steps,
+        "steps": int(model.num_timesteps - start_steps),
         **timing,
         **_tail_stats(rec.curve),
         "queries": learner.n_queries if learner else 0,
@@ -496,7 +502,9 @@ def train_sweep_policy(
 
 def baseline_reward_fn(params: Params, task_name: str, baseline_dir: Path) -> RewardFn:
     """R^_beta, the baseline stage's tanh reward model."""
-    return LearnedReward(RewardEnsemble.load(baseline_dir / REWARD_BETA_FILE))
+    task = get_task(task_name)
+    dim = _input_dim(task, params.task_config(task_name))
+    return LearnedReward(RewardEnsemble.load(baseline_dir / REWARD_BETA_FILE, dim))
 
 
 # --- 7. evaluate --------------------------------------------------------------------------
@@ -519,7 +527,7 @@ def evaluate_policy(
     eps = run_policy(task, cfg, policy_dir / POLICY_FILE, ev.episodes, ev.seed, ev.deterministic)
     # The Pareto view needs one yardstick for every policy: the fit_reward stage's R^_H (each
     # sweep item refits its own copy online, which would make J_H incomparable across Omegas).
-    r_human = RewardEnsemble.load(reward_human)
+    r_human = RewardEnsemble.load(reward_human, _input_dim(task, cfg))
     r_beta = baseline_reward_fn(params, item.task, baseline_dir)
     horizon = _horizon(task, cfg)
     per_ep = []

@@ -254,7 +254,8 @@ def build_report(params: Params, paths: ReportPaths, out_path: Path) -> dict[str
 def _sign_checks(rows: list[dict[str, Any]], fit: Mapping[str, Any]) -> list[str]:
     """The learned-reward sign pitfall: do Omega policies stall (time out) or die early?"""
     notes = []
-    base = rows[0]["mean"]
+    zero = [r for r in rows if r["omega"].human == 0]
+    base = (zero or rows)[0]["mean"]
     for r in rows:
         m = r["mean"]
         if m.get("timeout_mean", 0) > max(0.5, base.get("timeout_mean", 0) + 0.3):
@@ -269,10 +270,16 @@ def _sign_checks(rows: list[dict[str, Any]], fit: Mapping[str, Any]) -> list[str
             )
     share = fit.get("reward_positive_share")
     if share is not None:
+        absorbing = fit.get("absorbing_reward_mean")
+        tail = (
+            ""
+            if absorbing is None
+            else f"; on the absorbing states after terminal steps its mean is {absorbing:+.3f}, "
+            "which PPO earns for every step left to the time limit"
+        )
         notes.append(
             f"R^_H is positive on {share:.0%} of the baseline's steps (mean "
-            f"{fit.get('reward_mean', float('nan')):+.3f} per step); absorbing steps "
-            "after a terminal state count 0 in fitting and in PPO alike."
+            f"{fit.get('reward_mean', float('nan')):+.3f} per step){tail}."
         )
     return notes
 
@@ -282,7 +289,16 @@ def _timings(params: Params, paths: ReportPaths) -> list[dict[str, Any]]:
     for t in params.tasks:
         items += [
             (st, t)
-            for st in ("train_baseline", "sample_rollouts", "make_queries", "label", "fit_reward")
+            for st in (
+                "train_baseline",
+                "sample_rollouts",
+                "make_queries",
+                "render_queries",
+                "export_hits",
+                "label",
+                "ztest",
+                "fit_reward",
+            )
         ]
         for o in params.omegas:
             for s in params.seeds:

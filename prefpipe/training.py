@@ -53,17 +53,11 @@ def make_venv(
     """
     n = n_envs or cfg.ppo.n_envs
 
-    def factory(i: int) -> Callable[[], Any]:
-        def make() -> Any:
-            env = Monitor(task.make_env(cfg.env_kwargs))
-            env.reset(seed=seed * 1000 + i)
-            env.action_space.seed(seed * 1000 + i)
-            return env
+    def make() -> Any:
+        return Monitor(task.make_env(cfg.env_kwargs))
 
-        return make
-
-    dummy = DummyVecEnv([factory(i) for i in range(n)])
-    dummy.seed(seed)
+    dummy = DummyVecEnv([make] * n)
+    dummy.seed(1000 * seed)
     spec = dummy.envs[0].spec
     rec = RecordingVecEnv(
         dummy,
@@ -297,6 +291,20 @@ def _strip_zip_times(src: Path, dst: Path) -> None:
     src.unlink()
 
 
+def _find_recorder(venv: VecEnv) -> RecordingVecEnv | None:
+    while isinstance(venv, VecEnv):
+        if isinstance(venv, RecordingVecEnv):
+            return venv
+        venv = getattr(venv, "venv", None)  # type: ignore[assignment]
+    return None
+
+
+def seed_envs(venv: VecEnv, seed: int) -> None:
+    """Seeds env i with ``1000 * seed + i``, after SB3 has seeded them with ``seed + i``: so the
+    envs of two run seeds never share a random stream (up to 1000 envs)."""
+    venv.seed(1000 * seed)
+
+
 def _obs_rms(norm: VecNormalize) -> RunningMeanStd:
     rms = norm.obs_rms
     if not isinstance(rms, RunningMeanStd):
@@ -316,8 +324,12 @@ def _find_vecnormalize(venv: VecEnv) -> VecNormalize | None:
     return None
 
 
-def load_policy(path: Path, venv: VecEnv) -> RelabelingPPO:
-    """Loads an SB3 zip onto ``venv`` (and restores VecNormalize statistics if saved)."""
+def load_policy(path: Path, venv: VecEnv, training: bool = True) -> RelabelingPPO:
+    """Loads an SB3 zip onto ``venv`` (and restores VecNormalize statistics if saved).
+
+    Args:
+        training: False freezes VecNormalize's statistics (evaluation, rollout sampling).
+    """
     from prefpipe.data import DataError
 
     try:
@@ -334,4 +346,10 @@ def load_policy(path: Path, venv: VecEnv) -> RelabelingPPO:
         rms = _obs_rms(norm)
         with np.load(stats, allow_pickle=False) as z:
             rms.mean, rms.var, rms.count = z["mean"], z["var"], float(z["count"])
+    if norm is not None:
+        norm.training = training
+    if isinstance(venv, VecEnv):
+        rec = _find_recorder(venv)
+        if rec is not None:  # the zip's n_steps decides the rollout length, not the config's
+            rec.keep_steps = max(rec.keep_steps, model.n_steps)
     return model

@@ -27,7 +27,7 @@ task:
     sweep_steps: 512
     segment_length: 10
     clip_fps: 10
-    preference_weight: 0.5
+    preference_weight: 0.25
     tie_threshold: 0.1
     env_kwargs: {}
 baseline:

@@ -12,6 +12,7 @@ import typer
 
 from prefpipe.config import Params, ParamsError, load_params
 from prefpipe.data import DataError
+from prefpipe.io import OutputPathError
 from prefpipe.pipeline import timed, write_stage_metrics
 
 ParamsOpt = Annotated[
@@ -28,9 +29,8 @@ def stage_errors() -> Iterator[None]:
     """Turns a bad params value, input file or model into one message and exit code 2."""
     try:
         yield
-    except (ParamsError, DataError, KeyError) as err:
-        msg = err.args[0] if isinstance(err, KeyError) and err.args else str(err)
-        typer.secho(f"Error: {msg}", err=True, fg=typer.colors.RED)
+    except (ParamsError, DataError, OutputPathError) as err:
+        typer.secho(f"Error: {err}", err=True, fg=typer.colors.RED)
         raise typer.Exit(code=2) from None
 
 

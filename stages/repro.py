@@ -21,6 +21,7 @@ def main(
     ] = None,
     engine: Annotated[str, typer.Option(help="local | ray | slurm")] = "local",
     address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
+    force: Annotated[bool, typer.Option(help="re-run the matrix items even if up to date")] = False,
 ) -> None:
     """dvc repro, with the sweep/evaluate matrix items run in parallel on ENGINE."""
     if engine not in ("local", "ray", "slurm"):
@@ -38,6 +39,7 @@ def main(
             targets or (),
             address,  # type: ignore[arg-type]
             say=lambda m: typer.echo(m, err=True),
+            force=force,
         )
     except EngineMissing as err:
         typer.secho(f"Error: {err}", err=True, fg=typer.colors.RED)

@@ -76,3 +76,9 @@ def test_load_params_file_errors(tmp_path) -> None:
     bad.write_text("tasks: [lunar\n")
     with pytest.raises(ParamsError, match="not valid YAML"):
         load_params(bad)
+
+
+def test_integer_omega_is_refused_with_how_to_write_it(smoke_dict: dict) -> None:
+    d = copy.deepcopy(smoke_dict)
+    d["omegas"][1] = {"beta": 0, "human": 1.0}
+    _bad(d, r"omegas\[1\].beta = 0: write it as 0.0")

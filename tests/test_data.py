@@ -94,3 +94,21 @@ def test_join_labels_names_file_row_and_field(tmp_path, rollouts: Rollouts) -> N
     labels.loc[1, "pref_a"] = 0.5
     joined = join_labels(q, labels, tmp_path / "labels.csv")
     assert joined["query_id"].tolist() == [0, 1, 2]
+
+
+def test_join_labels_rejects_empty_duplicate_and_non_numeric(tmp_path, rollouts: Rollouts) -> None:
+    q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0))
+    path = tmp_path / "labels.csv"
+    empty = pd.DataFrame(columns=["query_id", "pref_a", "pref_b", "source"])
+    with pytest.raises(DataError, match="holds no labels"):
+        join_labels(q, empty, path)
+    dup = pd.DataFrame(
+        {"query_id": [0, 0], "pref_a": [1.0, 0.0], "pref_b": [0.0, 1.0], "source": "human"}
+    )
+    with pytest.raises(DataError, match="row 3: query_id 0 is labelled twice"):
+        join_labels(q, dup, path)
+    text = pd.DataFrame(
+        {"query_id": [0, 1], "pref_a": [1.0, "x"], "pref_b": [0.0, 1.0], "source": "human"}
+    )
+    with pytest.raises(DataError, match=r"row 3: .* is not a number"):
+        join_labels(q, text, path)

@@ -86,3 +86,56 @@ def test_relabelling_ppo_trains_on_the_learned_reward_with_absorbing_tail() -> N
     # No time-limit truncations at this budget, so the buffer holds exactly our rewards.
     assert steps.terminal.any()
     np.testing.assert_allclose(model.rollout_buffer.rewards, expected, rtol=1e-5)
+
+
+def test_recorder_ring_buffer_grows_and_keeps_long_episodes_whole() -> None:
+    cfg = TaskConfig(ppo=PPOConfig(n_envs=2, n_steps=8, batch_size=16, n_epochs=1, net_arch=(8,)))
+    venv, rec = make_venv(LUNAR, cfg, seed=1)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    steps = 0
+    while len(rec.episodes) < 4:
+        _obs, _, _, _ = venv.step(rng.uniform(-1, 1, size=(2, 2)).astype(np.float32))
+        steps += 1
+    assert rec._cap >= 1024
+    for ep in rec.episodes:  # observations chain: each stored obs is a real env observation
+        assert len(ep.obs) == len(ep.act) == len(ep.env_reward) >= 1
+        assert np.all(np.isfinite(ep.obs))
+    total = sum(len(e.env_reward) for e in rec.episodes)
+    assert total <= steps * 2
+
+
+def test_run_policy_returns_more_episodes_than_the_recorder_keeps(tmp_path) -> None:
+    from prefpipe.pipeline import run_policy
+    from prefpipe.training import save_policy
+
+    cfg = TaskConfig(ppo=PPOConfig(n_envs=1, n_steps=16, batch_size=16, n_epochs=1, net_arch=(4,)))
+    venv, rec = make_venv(LUNAR, cfg, seed=0)
+    model = make_ppo(venv, cfg.ppo, seed=0)
+    save_policy(model, venv, tmp_path / "p.zip")
+    rec.episodes = type(rec.episodes)(maxlen=3)  # a tiny deque makes the old bug show fast
+    eps = run_policy(LUNAR, cfg, tmp_path / "p.zip", episodes=5, seed=7, deterministic=True)
+    assert len(eps) == 5
+
+
+def test_relabelling_after_load_keeps_the_timeout_bootstrap(tmp_path) -> None:
+    from prefpipe.training import load_policy, save_policy
+
+    # A 20-step time limit: truncations inside one rollout, so SB3 adds gamma * V(s_T) there.
+    cfg = TaskConfig(
+        ppo=PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,)),
+        env_kwargs={"max_episode_steps": 20},
+    )
+    venv, _rec = make_venv(LUNAR, cfg, seed=0)
+    model = make_ppo(venv, cfg.ppo, seed=0)
+    save_policy(model, venv, tmp_path / "p.zip")
+    venv2, rec2 = make_venv(LUNAR, cfg, seed=0)
+    loaded = load_policy(tmp_path / "p.zip", venv2)
+    loaded.reward_fn, loaded.recorder = Const(0.0), rec2
+    loaded.learn(64 * 2)
+    steps = rec2.last_steps(64)
+    extra = loaded.rollout_buffer.rewards - 0.0  # what is left besides our reward of 0
+    truncated = (steps.length == 20) & ~steps.terminal
+    assert truncated.any()
+    assert np.all(extra[~truncated & ~steps.terminal] == 0)
+    assert np.any(extra[truncated] != 0)  # gamma * V(terminal obs) survived relabelling
