@@ -150,6 +150,7 @@ def build_report(params: Params, paths: ReportPaths, out_path: Path) -> dict[str
     for task_name in params.tasks:
         task = get_task(task_name)
         rows: list[dict[str, Any]] = []
+        fit_queries = int(_read_json(paths.metrics_of("fit_reward", task_name)).get("queries", 0))
         curves: dict[str, pd.DataFrame] = {}
         for omega in params.omegas:
             items = [item_name(task_name, omega, s) for s in params.seeds]
@@ -168,7 +169,8 @@ def build_report(params: Params, paths: ReportPaths, out_path: Path) -> dict[str
                     "label": _label(omega),
                     "mean": mean,
                     "evals": evals,
-                    "queries": int(np.mean([s.get("queries", 0) for s in sweeps])),
+                    # online items report all their queries; the others use fit_reward's
+                    "queries": int(np.mean([s.get("queries") or fit_queries for s in sweeps])),
                     "timeout": mean.get("timeout_mean"),
                     "crash": mean.get("crash_mean"),
                 }

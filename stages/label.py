@@ -38,7 +38,7 @@ def make(
 def serve(
     task: TaskOpt,
     round: Annotated[int, typer.Option("--round", min=0, help="round of the query table")],
-    queries: Annotated[Path, typer.Option(exists=True, dir_okay=False)] = Path(
+    queries: Annotated[Path, typer.Option(help="query table")] = Path(
         "data/queries/{task}.parquet"
     ),
     clips: Annotated[Path, typer.Option(help="folder of the round's clips")] = Path(
