@@ -374,17 +374,23 @@ def parallel_repro(
     targets: Iterable[str] = (),
     address: str | None = None,
     say: Callable[[str], None] = print,
+    force: bool = False,
 ) -> Outcome:
-    """The whole ``prefpipe repro``: upstream, matrix items on the engine, then the rest."""
+    """The whole ``prefpipe repro``: upstream, matrix items on the engine, then the rest.
+
+    With ``force``, the selected matrix items run even if up to date (upstream stages do not).
+    """
     jobs = jobs or os.cpu_count() or 1
     runner = make_runner(engine, address)  # fail on a missing engine before any work
     first = plan(root, tuple(targets))
     if first.upstream:
         say(f"upstream: dvc repro {' '.join(first.upstream)}")
         _dvc(["repro", *first.upstream], root)
-    p = plan(root, tuple(targets))
+    p = plan(root, tuple(targets), force=force)
     say(f"{len(p.items)} of {len(p.matrix_all)} matrix items to run, {jobs} at a time on {engine}")
-    out = run_items(p.items, runner, jobs, root, say)
+    out = run_items(
+        p.items, runner, jobs, root, say, cmd_for=lambda item: item_command(item, force)
+    )
     if out.failed:
         return out
     say("aggregating: dvc repro")

@@ -8,6 +8,7 @@ three-member ensemble costs about what one member costs: this matters in the PPO
 
 from __future__ import annotations
 
+import io
 import itertools
 import math
 from dataclasses import dataclass
@@ -102,8 +103,12 @@ class RewardEnsemble(nn.Module):
             "meta": dict(meta or {}),
             "state_dict": self.state_dict(),
         }
+        # Saved through memory: torch names the archive's root folder after the file and the
+        # temporary name is random, so saving to disk directly would never give the same bytes.
+        buf = io.BytesIO()
+        torch.save(blob, buf)
         with atomic_path(path) as tmp:
-            torch.save(blob, tmp)
+            tmp.write_bytes(buf.getvalue())
 
     @classmethod
     def load(cls, path: Path, input_dim: int | None = None) -> RewardEnsemble:

@@ -8,6 +8,7 @@ the oracle, refit the reward model, repeat until the step budget is spent.
 from __future__ import annotations
 
 import logging
+import re
 import time
 import zipfile
 from collections.abc import Callable
@@ -282,12 +283,20 @@ def save_policy(model: PPO, venv: VecEnv, path: Path) -> None:
 
 
 def _strip_zip_times(src: Path, dst: Path) -> None:
-    """Copies a zip with every entry's timestamp set to 1980-01-01, then removes ``src``."""
+    """Copies an SB3 zip so that the same model gives the same bytes, then removes ``src``.
+
+    Every entry's timestamp is set to 1980-01-01, and the memory addresses in the
+    human-readable reprs SB3 writes next to each serialized class (``<function f at 0x7f..>``;
+    loading uses the serialized copy, not these) are blanked.
+    """
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for info in zin.infolist():
             fixed = zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0))
             fixed.compress_type = zipfile.ZIP_DEFLATED
-            zout.writestr(fixed, zin.read(info.filename))
+            content = zin.read(info.filename)
+            if info.filename == "data":
+                content = re.sub(rb" at 0x[0-9a-f]+", b"", content)
+            zout.writestr(fixed, content)
     src.unlink()
 
 

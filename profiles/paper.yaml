@@ -33,7 +33,7 @@ task:
     sweep_steps: 500000
     segment_length: 25       # 2.5 s at dt = 0.1 s
     clip_fps: 10             # real time: clips of 2.5 s
-    preference_weight: 0.25  # R_H = R_beta + 0.25 * sfm_intensity per step
+    preference_weight: 1.0   # R_H = R_beta + 1.0 * sfm_intensity per step
     tie_threshold: 0.1
     env_kwargs: {}
 baseline:

@@ -81,3 +81,10 @@ def test_lunar_metric_is_the_share_of_airborne_steps_right_of_the_pad() -> None:
     assert stats["success"] == 1 and stats["crash"] == 0 and stats["timeout"] == 0
     stats = LUNAR.episode_stats(f, np.array([0, 0, 0, 0, 0, -100.0]), terminated=True)
     assert stats["crash"] == 1 and stats["success"] == 0
+
+
+def test_lunar_preference_caps_the_credited_descent_speed() -> None:
+    f = np.zeros((3, len(LUNAR.feature_names)), np.float32)
+    f[:, 0] = 0.5  # right of the pad, airborne
+    f[:, 3] = [-0.1, -2.0, 0.4]  # gentle descent, a dive, climbing
+    np.testing.assert_allclose(LUNAR.preference_reward(f), [0.1, 0.3, 0.0])

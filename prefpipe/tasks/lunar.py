@@ -10,12 +10,15 @@ vertical velocity, ``obs[6:8]`` the leg contacts):
   54.6% for the baseline, 81.6% at Omega_H = 1). We divide by airborne steps, not all steps:
   a policy that lands and then idles on its legs for hundreds of steps before the body sleeps
   would otherwise score near 0% whichever side it came from;
-- R_p(s_t) = -vy_t * [approaching from the right]: descending on the right pays, in proportion to
-  the height lost there. Why not a constant bonus per step on the right: the oracle itself would
-  then prefer hovering on the right until the time limit over landing (the hovering failure the
-  preference literature reports on this task). With the descent-weighted term, the total R_p of an
-  episode is bounded by the height (about 60 in these units for a full descent, comparable to the
-  +100 of a landing), and hovering earns nothing.
+- R_p(s_t) = min(-vy_t, 0.3)^+ * [approaching from the right]: descending on the right pays,
+  in proportion to the height lost there, but no faster than a gentle 0.3 per step. Why not a
+  constant bonus per step on the right: the oracle itself would then prefer hovering on the right
+  until the time limit over landing (the hovering failure the preference literature reports on
+  this task). Why the cap: without it a steep dive on the right earns about as much in one
+  50-step segment as the -100 of the crash it ends in, and the oracle (and the reward learned
+  from it) taught crashing; we measured exactly that (crash rate 95-100% at Omega_H >= 0.5 with
+  weight 2). With the cap the total R_p of an episode is bounded by the height (about 60 in these
+  units), a segment earns at most 15, and hovering earns nothing.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import numpy as np
 from prefpipe.tasks.base import Task
 
 _X, _Y, _VX, _VY, _LEG1, _LEG2 = range(6)
+DESCENT_CAP = 0.3
+"""Largest descent speed (obs units per step) that R_p credits."""
 
 
 class LunarTask(Task):
@@ -46,7 +51,8 @@ class LunarTask(Task):
         return (features[..., _X] > 0) & LunarTask.airborne(features)
 
     def preference_reward(self, features: np.ndarray) -> np.ndarray:
-        return (-features[..., _VY] * self.approaching_right(features)).astype(np.float32)
+        descent = np.clip(-features[..., _VY], 0.0, DESCENT_CAP)
+        return (descent * self.approaching_right(features)).astype(np.float32)
 
     @staticmethod
     def airborne(features: np.ndarray) -> np.ndarray:
