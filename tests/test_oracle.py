@@ -66,9 +66,9 @@ def test_preference_term_decides_between_equal_env_returns() -> None:
 
 def test_absorbing_steps_count_zero() -> None:
     a = _segments(np.random.default_rng(0), 1, 4, scale=0.0)
-    a.features[0, :, 0], a.features[0, :, 3] = 0.3, -1.0
+    a.features[0, :, 0], a.features[0, :, 3] = 0.3, -0.25
     a.mask[0, 2:] = 0
-    assert SyntheticOracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(2.0)
+    assert SyntheticOracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(0.5)
 
 
 def test_lunar_metric_is_the_share_of_airborne_steps_right_of_the_pad() -> None:
