@@ -15,6 +15,7 @@ import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
 
 from prefpipe.config import load_params
+from prefpipe.data import reward_input_dim
 from prefpipe.reward_model import RewardEnsemble
 from prefpipe.tasks import get_task
 from prefpipe.training import make_ppo, make_venv, set_single_thread
@@ -42,10 +43,8 @@ def main() -> None:
         return model.num_timesteps / (time.perf_counter() - t0)
 
     def learned() -> float:
-        dim = sum(
-            int(np.prod(s.shape))
-            for s in (task.make_env().observation_space, task.make_env().action_space)
-        )
+        env = task.make_env()
+        dim = reward_input_dim(env.observation_space.shape[0], env.action_space.shape[0])
         ens = RewardEnsemble(dim, rm.hidden, rm.ensemble_size)
         venv, rec = make_venv(task, cfg, seed=0)
         model = make_ppo(venv, cfg.ppo, seed=0)
