@@ -88,21 +88,26 @@ def test_relabelling_ppo_trains_on_the_learned_reward_with_absorbing_tail() -> N
     np.testing.assert_allclose(model.rollout_buffer.rewards, expected, rtol=1e-5)
 
 
-def test_recorder_ring_buffer_grows_and_keeps_long_episodes_whole() -> None:
+def test_recorder_episodes_are_the_exact_steps_each_env_saw() -> None:
     cfg = TaskConfig(ppo=PPOConfig(n_envs=2, n_steps=8, batch_size=16, n_epochs=1, net_arch=(8,)))
     venv, rec = make_venv(LUNAR, cfg, seed=1)
-    venv.reset()
+    obs = venv.reset()
     rng = np.random.default_rng(0)
-    steps = 0
-    while len(rec.episodes) < 4:
-        _obs, _, _, _ = venv.step(rng.uniform(-1, 1, size=(2, 2)).astype(np.float32))
-        steps += 1
-    assert rec._cap >= 1024
-    for ep in rec.episodes:  # observations chain: each stored obs is a real env observation
-        assert len(ep.obs) == len(ep.act) == len(ep.env_reward) >= 1
-        assert np.all(np.isfinite(ep.obs))
-    total = sum(len(e.env_reward) for e in rec.episodes)
-    assert total <= steps * 2
+    seen: list[list[np.ndarray]] = [[], []]  # observations env 0 / env 1 acted on, per episode
+    expected: list[tuple[int, np.ndarray, float]] = []
+    while len(expected) < 4:
+        act = rng.uniform(-1, 1, size=(2, 2)).astype(np.float32)
+        for i in range(2):
+            seen[i].append(obs[i].copy())
+        obs, _, dones, infos = venv.step(act)
+        for i in np.flatnonzero(dones):
+            expected.append((int(i), np.stack(seen[i]), float(infos[i]["episode"]["r"])))
+            seen[i] = []
+    assert len(rec.episodes) == len(expected)
+    for ep, (_, obs_seen, monitor_return) in zip(rec.episodes, expected, strict=True):
+        np.testing.assert_array_equal(ep.obs, obs_seen)
+        assert float(ep.env_reward.sum()) == pytest.approx(monitor_return, rel=1e-4, abs=1e-3)
+        assert len(ep.act) == len(ep.env_reward) == len(obs_seen)
 
 
 def test_run_policy_returns_more_episodes_than_the_recorder_keeps(tmp_path) -> None:
