@@ -20,16 +20,23 @@ $(VENV)/.installed: pyproject.toml
 
 # `make repro PROFILE=paper` first copies profiles/paper.yaml over params.yaml.
 repro: venv
+	@$(MAKE) --no-print-directory system-deps APT_PACKAGES="$(RENDER_PACKAGES)"
 	@if [ -n "$(PROFILE)" ]; then cp profiles/$(PROFILE).yaml params.yaml; fi
 	dvc repro
 	@echo "Report: reports/index.html"
 
-# Debian's Chromium and its driver, for the labelling page's browser test (root or sudo).
+# Debian packages: headless Chromium for the labelling-page test, Mesa's EGL and OpenGL for
+# MuJoCo's offscreen rendering (Hopper's query clips).
+RENDER_PACKAGES := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri
+APT_PACKAGES ?= $(RENDER_PACKAGES) chromium chromium-driver
+
 system-deps:
-	@command -v chromium >/dev/null && command -v chromedriver >/dev/null || { \
+	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 	  $$SUDO apt-get update -qq && \
-	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium chromium-driver; }
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
 
 test: venv system-deps
 	ruff check .

@@ -4,40 +4,55 @@ DVC runs stages one at a time, but releases its repo lock while a stage's comman
 several ``dvc --wait-for-lock repro --single-item <item>`` processes can share one workspace,
 each recording its own item in dvc.lock and the run-cache. This module only schedules:
 
-1. ``dvc repro`` of everything upstream of the matrix stages (plain, sequential);
-2. the matrix items that ``dvc status`` reports stale, each as its own
-   ``dvc --wait-for-lock repro --single-item`` process, an item starting once the items it
-   depends on (an ``evaluate`` item on its ``sweep`` item) have succeeded;
-3. a plain ``dvc repro`` for the stages that aggregate them (the report).
+1. the stale matrix items and the stale stage items upstream of them (``dvc status`` decides),
+   each as its own ``dvc --wait-for-lock repro --single-item`` process, an item starting once
+   the items it depends on have succeeded (a task's ``sweep`` items after its ``fit_reward``,
+   an ``evaluate`` item after its ``sweep`` item; two tasks' baselines train side by side);
+2. a plain ``dvc repro`` for the stages that aggregate them (the report).
 
 DVC still decides what is stale and records every result; nothing is run by hand and
 committed. An item that fails does not stop the others (its dependents are skipped); Ctrl-C
 stops every worker, and the stages' atomic writes leave no half-written output that looks whole.
+
+Without a shared filesystem (``isolated``), the driver pushes the upstream outputs and its
+run-cache to the DVC remote; each worker clones the pushed commit, restores the item's ancestors
+from the run-cache (``dvc repro --pull``), runs the item and pushes its run-cache
+(``dvc push --run-cache``); the driver then restores every item from the run-cache
+(``dvc repro --pull --single-item``), which records it in dvc.lock without running it again.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import yaml
 
 Engine = Literal["local", "ray", "slurm"]
 LOG_DIR = Path(".prefpipe") / "logs"
+PYTHON = "{python}"
+"""Stands for the interpreter in a worker's command; each worker puts its own there (a cluster
+node's Python need not live where the driver's does)."""
 
 
 class EngineMissing(RuntimeError):
     """The chosen engine's optional dependency is not installed."""
+
+
+class IsolatedModeError(RuntimeError):
+    """The repo is not in a state that workers without a shared filesystem can reproduce."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +65,10 @@ class Plan:
     """Stale matrix items, each with the matrix items it waits for."""
     matrix_all: tuple[str, ...]
     """All matrix items (stale or not)."""
+    needs: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Every stage item each stale item needs (upstream and matrix), for isolated workers."""
+    sources: tuple[str, ...] = ()
+    """Paths the selected stages read that no stage writes (code, params files, dvc.yaml)."""
 
 
 def _matrix_stage_names(root: Path) -> set[str]:
@@ -57,32 +76,45 @@ def _matrix_stage_names(root: Path) -> set[str]:
     return {name for name, st in (spec.get("stages") or {}).items() if "matrix" in st}
 
 
-def plan(root: Path, targets: Sequence[str] = (), force: bool = False) -> Plan:
+def plan(
+    root: Path, targets: Sequence[str] = (), force: bool = False, with_upstream: bool = False
+) -> Plan:
     """Reads the DVC graph and status.
 
     Args:
         targets: restrict to these matrix items or stage names (all matrix items by default).
-        force: treat every selected matrix item as stale.
+        force: treat every selected matrix item as stale (upstream stages are never forced).
+        with_upstream: schedule the stage items upstream of the matrix too (the baselines of
+            several tasks then train side by side); ``upstream`` is then empty.
     """
+    import networkx as nx
     from dvc.repo import Repo
 
     matrix = _matrix_stage_names(root)
     with Repo(str(root)) as repo:
-        graph = repo.index.graph
-        names = {s: s.addressing for s in graph.nodes}
+        graph = repo.index.graph  # edges point from a stage to its dependencies
+        names = {s: _address(s, root) for s in graph.nodes}
         items = [s for s in graph.nodes if s.name.split("@")[0] in matrix]
         if targets:
             items = [s for s in items if names[s] in targets or s.name.split("@")[0] in targets]
-        item_set = set(items)
-        upstream: set[str] = set()
-        deps: dict[str, tuple[str, ...]] = {}
-        import networkx as nx
-
-        for s in items:
-            below = nx.descendants(graph, s)  # edges point from a stage to its dependencies
-            upstream |= {names[d] for d in below if d not in item_set}
-            deps[names[s]] = tuple(sorted(names[d] for d in below if d in item_set))
-    stale = set(deps) if force else _stale(root, list(deps))
+        below = {s: nx.descendants(graph, s) for s in items}
+        selected = set(items).union(*below.values())
+        sched = selected if with_upstream else set(items)
+        deps = {
+            names[s]: tuple(sorted(names[d] for d in nx.descendants(graph, s) if d in sched))
+            for s in sched
+        }
+        upstream = {names[d] for d in selected - sched}
+        needs = {names[s]: tuple(sorted(names[d] for d in below[s])) for s in items}
+        written = {str(o.def_path) for st in graph.nodes for o in st.outs}
+        sources = {"dvc.yaml"} | {
+            str(d.def_path) for st in selected for d in st.deps if str(d.def_path) not in written
+        }
+    matrix_names = set(needs)
+    if force:
+        stale = matrix_names | _stale(root, [d for d in deps if d not in matrix_names])
+    else:
+        stale = _stale(root, list(deps))
     # An item downstream of a stale one will be stale once that one runs, though status cannot
     # say so yet (its inputs are still the old ones).
     grew = True
@@ -95,8 +127,17 @@ def plan(root: Path, targets: Sequence[str] = (), force: bool = False) -> Plan:
     return Plan(
         upstream=tuple(sorted(upstream)),
         items={k: tuple(d for d in v if d in stale) for k, v in deps.items() if k in stale},
-        matrix_all=tuple(sorted(deps)),
+        matrix_all=tuple(sorted(matrix_names)),
+        needs={k: v for k, v in needs.items() if k in stale},
+        sources=tuple(sorted(sources)),
     )
+
+
+def _address(stage: Any, root: Path) -> str:
+    """The stage's name as DVC's command line in ``root`` spells it (dvc's own ``addressing``
+    is relative to the current directory)."""
+    rel = os.path.relpath(stage.path, root)
+    return stage.name if rel == "dvc.yaml" else f"{rel}:{stage.name}"
 
 
 def _stale(root: Path, items: list[str]) -> set[str]:
@@ -108,13 +149,22 @@ def _stale(root: Path, items: list[str]) -> set[str]:
     return {i for i in items if i in stale}
 
 
-def _dvc(args: list[str], cwd: Path, capture: bool = False) -> str:
+def _dvc(
+    args: list[str], cwd: Path, capture: bool = False, env: dict[str, str] | None = None
+) -> str:
     cmd = [sys.executable, "-m", "dvc", *args]
-    res = subprocess.run(cmd, cwd=cwd, capture_output=capture, text=True, env=worker_env())
+    res = subprocess.run(cmd, cwd=cwd, capture_output=capture, text=True, env=env or worker_env())
     if res.returncode != 0:
-        tail = (res.stderr or "")[-2000:] if capture else ""
+        tail = (res.stderr or res.stdout or "")[-2000:] if capture else ""
         raise subprocess.CalledProcessError(res.returncode, cmd, res.stdout, tail)
     return res.stdout if capture else ""
+
+
+def _git(args: list[str], cwd: Path) -> str:
+    res = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise subprocess.CalledProcessError(res.returncode, ["git", *args], res.stdout, res.stderr)
+    return res.stdout
 
 
 def worker_env() -> dict[str, str]:
@@ -127,10 +177,15 @@ def worker_env() -> dict[str, str]:
     return env
 
 
+def resolve(cmd: Sequence[str]) -> list[str]:
+    """The command with this process's interpreter in place of ``PYTHON``."""
+    return [sys.executable if c == PYTHON else c for c in cmd]
+
+
 def item_command(item: str, force: bool = False) -> list[str]:
     force_flag = ["--force"] if force else []
     return [
-        sys.executable,
+        PYTHON,
         "-m",
         "dvc",
         "--wait-for-lock",
@@ -145,9 +200,11 @@ def item_command(item: str, force: bool = False) -> list[str]:
 
 
 class Runner(Protocol):
-    """Runs one item's command to completion; returns its exit code. ``cancel`` stops all."""
+    """Runs one item's command to completion, its output in ``log``; returns its exit code.
+    ``cwd`` None: the command needs no particular directory (isolated workers). ``cancel`` stops
+    all."""
 
-    def run(self, item: str, cmd: list[str], cwd: Path, log: Path) -> int: ...
+    def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int: ...
 
     def cancel(self) -> None: ...
 
@@ -160,14 +217,14 @@ class LocalRunner:
     lock: threading.Lock = field(default_factory=threading.Lock)
     cancelled: bool = False
 
-    def run(self, item: str, cmd: list[str], cwd: Path, log: Path) -> int:
+    def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int:
         log.parent.mkdir(parents=True, exist_ok=True)
         with open(log, "wb") as f:
             with self.lock:
                 if self.cancelled:
                     return 130
                 p = subprocess.Popen(
-                    cmd,
+                    resolve(cmd),
                     cwd=cwd,
                     stdout=f,
                     stderr=subprocess.STDOUT,
@@ -201,9 +258,30 @@ def _signal_group(p: subprocess.Popen[bytes], sig: int) -> None:
         pass
 
 
+def run_captured(cmd: list[str], cwd: str | None) -> tuple[int, bytes]:
+    """Runs ``cmd`` where this function runs (a Ray or Slurm worker), with that worker's Python
+    and environment; returns the exit code and the output, which the driver writes to the log
+    (the driver's log folder need not exist on the worker)."""
+    with tempfile.TemporaryFile() as f:
+        rc = subprocess.run(
+            resolve(cmd),
+            cwd=cwd if cwd and os.path.isdir(cwd) else None,
+            stdout=f,
+            stderr=subprocess.STDOUT,
+            env=worker_env(),
+        ).returncode
+        f.seek(0)
+        return rc, f.read()
+
+
+def _write_log(log: Path, out: bytes) -> None:
+    log.parent.mkdir(parents=True, exist_ok=True)
+    log.write_bytes(out)
+
+
 class RayRunner:
     """One Ray task (1 CPU, retried once on a lost worker) per item; ``ray.init()`` starts a
-    local instance, ``address`` or ``RAY_ADDRESS`` joins a cluster sharing this filesystem."""
+    local instance, ``address`` or ``RAY_ADDRESS`` joins a cluster."""
 
     def __init__(self, address: str | None = None):
         try:
@@ -219,22 +297,15 @@ class RayRunner:
                 include_dashboard=False,
                 log_to_driver=False,
             )
-
-        @ray.remote(num_cpus=1, max_retries=1)
-        def _run(cmd: list[str], cwd: str, log: str, env: dict[str, str]) -> int:
-            Path(log).parent.mkdir(parents=True, exist_ok=True)
-            with open(log, "wb") as f:
-                return subprocess.run(
-                    cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env=env
-                ).returncode
-
-        self._remote = _run
+        self._remote = ray.remote(num_cpus=1, max_retries=1)(run_captured)
         self._refs: list[object] = []
 
-    def run(self, item: str, cmd: list[str], cwd: Path, log: Path) -> int:
-        ref = self._remote.remote(cmd, str(cwd), str(log), worker_env())
+    def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int:
+        ref = self._remote.remote(cmd, str(cwd) if cwd else None)
         self._refs.append(ref)
-        return int(self.ray.get(ref))
+        rc, out = self.ray.get(ref)
+        _write_log(log, out)
+        return int(rc)
 
     def cancel(self) -> None:
         for ref in self._refs:
@@ -245,7 +316,9 @@ class RayRunner:
 
 
 class SlurmRunner:
-    """One submitit job per item (``slurm`` on a cluster; submitit's local executor elsewhere)."""
+    """One submitit job per item (``slurm`` on a cluster; submitit's local executor elsewhere,
+    ``cluster="local"``). submitit's own folder must be shared with the nodes, as on any Slurm
+    site; the repo need not be (``isolated``)."""
 
     def __init__(self, folder: Path = Path(".prefpipe") / "submitit", cluster: str | None = None):
         try:
@@ -258,10 +331,12 @@ class SlurmRunner:
         self.executor.update_parameters(cpus_per_task=1, timeout_min=24 * 60)
         self._jobs: list[object] = []
 
-    def run(self, item: str, cmd: list[str], cwd: Path, log: Path) -> int:
-        job = self.executor.submit(_run_logged, cmd, str(cwd), str(log), worker_env())
+    def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int:
+        job = self.executor.submit(run_captured, cmd, str(cwd) if cwd else None)
         self._jobs.append(job)
-        return int(job.result())
+        rc, out = job.result()
+        _write_log(log, out)
+        return int(rc)
 
     def cancel(self) -> None:
         for job in self._jobs:
@@ -269,12 +344,6 @@ class SlurmRunner:
                 job.cancel()  # type: ignore[attr-defined]
             except Exception:
                 pass
-
-
-def _run_logged(cmd: list[str], cwd: str, log: str, env: dict[str, str]) -> int:
-    Path(log).parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "wb") as f:
-        return subprocess.run(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env=env).returncode
 
 
 def make_runner(engine: Engine, address: str | None = None) -> Runner:
@@ -297,6 +366,10 @@ class Outcome:
     """item -> tail of its log"""
     skipped: list[str] = field(default_factory=list)
     cached: list[str] = field(default_factory=list)
+    restored: list[str] = field(default_factory=list)
+    """isolated: items the driver checked out from the run-cache the workers pushed"""
+    reran: list[str] = field(default_factory=list)
+    """isolated: items the driver found no run-cache entry for, so DVC ran them here"""
 
 
 def run_items(
@@ -306,10 +379,22 @@ def run_items(
     cwd: Path,
     say: Callable[[str], None] = print,
     cmd_for: Callable[[str], list[str]] = item_command,
+    shared_fs: bool = True,
 ) -> Outcome:
-    """Runs every item once its dependencies succeeded, at most ``jobs`` at a time."""
+    """Runs every item once its dependencies succeeded, at most ``jobs`` at a time; logs go to
+    ``cwd``/.prefpipe/logs, and commands run in ``cwd`` unless not ``shared_fs``."""
     out = Outcome()
-    pending = dict(items)
+    # Items that more items wait for start first (a baseline before a sweep before its
+    # evaluation), then by name: a fixed order, and the long chains are not left for last.
+    below: dict[str, set[str]] = {i: set() for i in items}
+    for i in items:
+        stack = list(items[i])
+        while stack:
+            d = stack.pop()
+            if d in below and i not in below[d]:
+                below[d].add(i)
+                stack.extend(items.get(d, ()))
+    pending = {i: items[i] for i in sorted(items, key=lambda i: (-len(below[i]), i))}
     running: dict[Future[int], str] = {}
     total = len(items)
 
@@ -330,7 +415,8 @@ def run_items(
                 for item in ready[: max(jobs - len(running), 0)]:
                     del pending[item]
                     log = cwd / LOG_DIR / f"{item.replace('/', '_')}.log"
-                    running[pool.submit(runner.run, item, cmd_for(item), cwd, log)] = item
+                    where = cwd if shared_fs else None
+                    running[pool.submit(runner.run, item, cmd_for(item), where, log)] = item
                     status(item, "running")
                 for item in [
                     i
@@ -354,7 +440,7 @@ def run_items(
                     text = log.read_text(errors="replace") if log.exists() else ""
                     if rc == 0:
                         out.done.append(item)
-                        if "Running stage" not in text:
+                        if f"Running stage '{item}'" not in text:
                             out.cached.append(item)
                         status(item, "cached" if item in out.cached else "done")
                     else:
@@ -367,6 +453,162 @@ def run_items(
     return out
 
 
+# --- no shared filesystem -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Isolated:
+    """Where workers without the driver's filesystem get the code and the data."""
+
+    git_url: str
+    """A clone of this must hold ``rev`` (the driver's HEAD, pushed)."""
+    rev: str
+    remote_name: str
+    remote_url: str
+    """The driver's default DVC remote; every worker pulls from and pushes to it."""
+    workdir: str | None = None
+    """Where a worker makes its clone (on the worker); default: its temporary directory."""
+
+
+def isolated_setup(root: Path, p: Plan, git_url: str | None, workdir: str | None) -> Isolated:
+    """Checks that workers cloning the pushed commit would compute what this workspace would.
+
+    Raises:
+        IsolatedModeError: naming what to do (commit, push, add a DVC remote).
+    """
+    try:
+        rev = _git(["rev-parse", "HEAD"], root).strip()
+    except subprocess.CalledProcessError:
+        raise IsolatedModeError(f"{root} has no git commit: commit and push it first") from None
+    if git_url is None:
+        try:
+            git_url = _git(["remote", "get-url", "origin"], root).strip()
+        except subprocess.CalledProcessError:
+            raise IsolatedModeError(
+                "no git remote 'origin': pass --git-url, the repo the workers clone"
+            ) from None
+    dirty = _dirty_sources(root, p.sources)
+    if dirty:
+        shown = ", ".join(dirty[:5]) + (" ..." if len(dirty) > 5 else "")
+        raise IsolatedModeError(
+            f"uncommitted changes the stages depend on: {shown}. The workers run the pushed "
+            "commit, so commit and push these first."
+        )
+    if not _on_remote(root, git_url, rev):
+        raise IsolatedModeError(
+            f"HEAD {rev[:10]} is not on {git_url}: git push it first (the workers clone it)"
+        )
+    from dvc.repo import Repo
+
+    with Repo(str(root)) as repo:
+        conf = repo.config
+        name = conf["core"].get("remote")
+        if not name:
+            raise IsolatedModeError(
+                "no default DVC remote: dvc remote add -d NAME URL (workers pull and push there)"
+            )
+        url = str(conf["remote"][name]["url"])
+    if "://" not in url and not os.path.isabs(url):  # relative to .dvc/, where configs live
+        url = str((root / ".dvc" / url).resolve())
+    return Isolated(git_url, rev, name, url, workdir)
+
+
+def _dirty_sources(root: Path, sources: Sequence[str]) -> list[str]:
+    out = _git(["status", "--porcelain=v1", "-z", "--untracked-files=all"], root)
+    dirty = []
+    for entry in out.split("\0"):
+        path = entry[3:]
+        if entry and any(path == s or path.startswith(s.rstrip("/") + "/") for s in sources):
+            dirty.append(path)
+    return dirty
+
+
+def _on_remote(root: Path, git_url: str, rev: str) -> bool:
+    try:
+        refs = _git(["ls-remote", git_url], root).split()[::2]
+    except subprocess.CalledProcessError as err:
+        raise IsolatedModeError(f"git ls-remote {git_url} failed: {err.stderr.strip()}") from None
+    for sha in set(refs):
+        if sha == rev:
+            return True
+        ok = subprocess.run(
+            ["git", "merge-base", "--is-ancestor", rev, sha], cwd=root, capture_output=True
+        )
+        if ok.returncode == 0:
+            return True
+    return False
+
+
+def isolated_command(item: str, needs: Sequence[str], iso: Isolated, force: bool) -> list[str]:
+    """``prefpipe repro-item``: what a worker runs for one item (see :func:`run_in_clone`)."""
+    cmd = [PYTHON, "-m", "stages.cli", "repro-item", item, "--git-url", iso.git_url]
+    cmd += ["--rev", iso.rev, "--remote-name", iso.remote_name, "--remote-url", iso.remote_url]
+    cmd += [f"--needs={n}" for n in needs]
+    if iso.workdir:
+        cmd += ["--workdir", iso.workdir]
+    return cmd + (["--force"] if force else [])
+
+
+def run_in_clone(
+    item: str,
+    needs: Sequence[str],
+    iso: Isolated,
+    force: bool = False,
+    say: Callable[[str], None] = print,
+) -> None:
+    """One isolated worker: clone ``iso.rev``, restore what ``item`` needs from the DVC
+    run-cache, run ``item``, push its outputs and run-cache. The clone is removed if all went
+    well, kept (and named) if not.
+
+    Raises:
+        subprocess.CalledProcessError: a step failed (its output is already on stdout).
+    """
+    base = Path(iso.workdir or tempfile.gettempdir()) / "prefpipe-work"
+    base.mkdir(parents=True, exist_ok=True)
+    clone = Path(tempfile.mkdtemp(prefix=item.replace("/", "_").replace("@", "_") + "-", dir=base))
+    env = worker_env()
+    # Stage commands import prefpipe/stages from the clone, not from wherever it is installed.
+    env["PYTHONPATH"] = f"{clone}{os.pathsep}{env.get('PYTHONPATH', '')}".rstrip(os.pathsep)
+
+    def step(cmd: list[str], cwd: Path) -> None:
+        say(f"$ {' '.join(cmd)}")
+        sys.stdout.flush()
+        subprocess.run(cmd, cwd=cwd, env=env, check=True)
+
+    dvc = [sys.executable, "-m", "dvc"]
+    try:
+        step(["git", "clone", "--quiet", "--no-checkout", iso.git_url, str(clone)], base)
+        step(["git", "checkout", "--quiet", "--detach", iso.rev], clone)
+        default = subprocess.run(
+            [*dvc, "remote", "default"], cwd=clone, env=env, capture_output=True, text=True
+        ).stdout.strip()
+        if default != iso.remote_name:
+            step([*dvc, "remote", "add", "--local", "--force", "--default", iso.remote_name,
+                  iso.remote_url], clone)  # fmt: skip
+        if needs:  # restored from the run-cache, not run again
+            step([*dvc, "repro", "--pull", *needs], clone)
+        step([*dvc, "repro", "--single-item", *(["--force"] if force else []), item], clone)
+        step([*dvc, "push", "--run-cache", item], clone)
+    except subprocess.CalledProcessError:
+        say(f"{item}: failed; its clone is kept at {clone}")
+        raise
+    shutil.rmtree(clone, ignore_errors=True)
+
+
+def restore_items(root: Path, items: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Checks the items out from the run-cache the workers pushed and records them in dvc.lock.
+
+    Returns:
+        (restored, ran): items restored, and items DVC had to run here because the run-cache
+        held no result for them (a worker computed something else: check the logs).
+    """
+    if not items:
+        return [], []
+    out = _dvc(["repro", "--pull", "--single-item", *items], root, capture=True)
+    ran = [i for i in items if f"Running stage '{i}'" in out]
+    return [i for i in items if i not in ran], ran
+
+
 def parallel_repro(
     root: Path,
     jobs: int | None = None,
@@ -375,22 +617,55 @@ def parallel_repro(
     address: str | None = None,
     say: Callable[[str], None] = print,
     force: bool = False,
+    isolated: bool = False,
+    git_url: str | None = None,
+    workdir: str | None = None,
 ) -> Outcome:
-    """The whole ``prefpipe repro``: upstream, matrix items on the engine, then the rest.
+    """The whole ``prefpipe repro``: matrix items and what they need on the engine, then the
+    rest with plain ``dvc repro``.
 
     With ``force``, the selected matrix items run even if up to date (upstream stages do not).
+    With ``isolated``, workers share no filesystem with this one (see the module docstring);
+    ``git_url`` (default: the ``origin`` remote) is what they clone, ``workdir`` where.
     """
     jobs = jobs or os.cpu_count() or 1
     runner = make_runner(engine, address)  # fail on a missing engine before any work
-    first = plan(root, tuple(targets))
-    if first.upstream:
-        say(f"upstream: dvc repro {' '.join(first.upstream)}")
-        _dvc(["repro", *first.upstream], root)
-    p = plan(root, tuple(targets), force=force)
-    say(f"{len(p.items)} of {len(p.matrix_all)} matrix items to run, {jobs} at a time on {engine}")
-    out = run_items(
-        p.items, runner, jobs, root, say, cmd_for=lambda item: item_command(item, force)
+    targets = tuple(targets)
+    iso = None
+    if isolated:  # upstream on the driver, pushed for the workers
+        first = plan(root, targets)
+        iso = isolated_setup(root, first, git_url, workdir)
+        if first.upstream:
+            say(f"upstream: dvc repro {' '.join(first.upstream)}")
+            _dvc(["repro", *first.upstream], root)
+    p = plan(root, targets, force=force, with_upstream=not isolated)
+    if iso is not None:
+        # Everything the workers need that they will not compute: upstream stages and matrix
+        # items already up to date, their outputs and run-cache entries.
+        needed = sorted({n for v in p.needs.values() for n in v if n not in p.items})
+        say(f"pushing {len(needed)} stage outputs and the run-cache to DVC remote "
+            f"'{iso.remote_name}'")  # fmt: skip
+        if needed:
+            _dvc(["push", "--run-cache", *needed], root, capture=True)
+    where = f"{engine}, isolated clones of {iso.rev[:10]}" if iso else engine
+    n_matrix = sum(i in p.needs for i in p.items)
+    say(
+        f"{n_matrix} of {len(p.matrix_all)} matrix items and {len(p.items) - n_matrix} upstream "
+        f"stage items to run, {jobs} at a time on {where}"
     )
+
+    def cmd_for(item: str) -> list[str]:
+        if iso is None:
+            return item_command(item, force)
+        return isolated_command(item, p.needs[item], iso, force)
+
+    out = run_items(p.items, runner, jobs, root, say, cmd_for=cmd_for, shared_fs=iso is None)
+    if iso is not None:
+        say(f"restoring {len(out.done)} items from the run-cache")
+        restored, ran = restore_items(root, sorted(out.done))
+        for item in ran:
+            say(f"warning: {item} was not in the run-cache and ran again here")
+        out.restored, out.reran = restored, ran
     if out.failed:
         return out
     say("aggregating: dvc repro")

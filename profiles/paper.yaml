@@ -3,7 +3,7 @@
 # the baseline from scratch. Hours on 2 cores: `make repro PROFILE=paper`.
 # Every key the stages declare in dvc.yaml must be present (DVC tracks them).
 profile: paper
-tasks: [lunar, social_nav]
+tasks: [lunar, social_nav, hopper]
 seeds: [0, 1, 2]
 omegas:                      # (Omega_beta, Omega_H); each pair must sum to 1
   - {beta: 1.0, human: 0.0}
@@ -35,6 +35,19 @@ task:
     clip_fps: 10             # real time: clips of 2.5 s
     preference_weight: 1.0   # R_H = R_beta + 1.0 * sfm_intensity per step
     tie_threshold: 0.1
+    env_kwargs: {}
+  hopper:
+    # 16 envs, 256 steps each, batch 512, 5 epochs, VecNormalize on observations: about 3,700
+    # steps/s on one core here (return 1,424 at 800k steps, still rising); 128-128 as the paper.
+    ppo: {n_envs: 16, n_steps: 256, batch_size: 512, n_epochs: 5, learning_rate: 3.0e-4,
+          gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
+          net_arch: [128, 128], normalize_obs: true}
+    baseline_steps: 1000000
+    sweep_steps: 500000
+    segment_length: 100      # 0.8 s at the env's 125 Hz: two or three hops
+    clip_fps: 50             # clips of 2 s for a human (slowed down)
+    preference_weight: 5.0   # R_H = R_beta + 5.0 * height above 1.25 m (capped at 0.5 m)
+    tie_threshold: 1.0
     env_kwargs: {}
 baseline:
   reward: estimated          # env | estimated (R^_beta from a 0%-error oracle, as the paper)

@@ -2,7 +2,7 @@
 # Every key the stages declare in dvc.yaml must be present (DVC tracks them), so this is a full
 # params file: `cp profiles/smoke.yaml params.yaml && dvc repro`.
 profile: smoke
-tasks: [lunar, social_nav]
+tasks: [lunar, social_nav, hopper]
 seeds: [0]
 omegas:
   - {beta: 1.0, human: 0.0}
@@ -28,6 +28,17 @@ task:
     segment_length: 10
     clip_fps: 10
     preference_weight: 0.25
+    tie_threshold: 0.1
+    env_kwargs: {}
+  hopper:
+    ppo: {n_envs: 2, n_steps: 128, batch_size: 64, n_epochs: 1, learning_rate: 3.0e-4,
+          gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2, net_arch: [16, 16],
+          normalize_obs: true}
+    baseline_steps: 512
+    sweep_steps: 512
+    segment_length: 10
+    clip_fps: 10
+    preference_weight: 5.0
     tie_threshold: 0.1
     env_kwargs: {}
 baseline:

@@ -8,7 +8,13 @@ from typing import Annotated
 
 import typer
 
-from prefpipe.parallel import EngineMissing, parallel_repro
+from prefpipe.parallel import (
+    EngineMissing,
+    Isolated,
+    IsolatedModeError,
+    parallel_repro,
+    run_in_clone,
+)
 
 app = typer.Typer()
 
@@ -22,6 +28,21 @@ def main(
     engine: Annotated[str, typer.Option(help="local | ray | slurm")] = "local",
     address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
     force: Annotated[bool, typer.Option(help="re-run the matrix items even if up to date")] = False,
+    no_shared_fs: Annotated[
+        bool,
+        typer.Option(
+            "--no-shared-fs",
+            help="workers clone the pushed commit and exchange data through the DVC remote's "
+            "run-cache",
+        ),
+    ] = False,
+    git_url: Annotated[
+        str | None, typer.Option(help="--no-shared-fs: repo the workers clone (default: origin)")
+    ] = None,
+    workdir: Annotated[
+        str | None,
+        typer.Option(help="--no-shared-fs: where workers make their clones (default: their tmp)"),
+    ] = None,
 ) -> None:
     """dvc repro, with the sweep/evaluate matrix items run in parallel on ENGINE."""
     if engine not in ("local", "ray", "slurm"):
@@ -40,8 +61,11 @@ def main(
             address,  # type: ignore[arg-type]
             say=lambda m: typer.echo(m, err=True),
             force=force,
+            isolated=no_shared_fs,
+            git_url=git_url,
+            workdir=workdir,
         )
-    except EngineMissing as err:
+    except (EngineMissing, IsolatedModeError) as err:
         typer.secho(f"Error: {err}", err=True, fg=typer.colors.RED)
         raise typer.Exit(2) from None
     except subprocess.CalledProcessError as err:
@@ -59,9 +83,36 @@ def main(
         f"{len(out.skipped)} skipped",
         err=True,
     )
+    if no_shared_fs:
+        typer.echo(
+            f"{len(out.restored)} restored from the run-cache, {len(out.reran)} ran again here",
+            err=True,
+        )
     if out.failed:
         for item, tail in out.failed.items():
             typer.secho(
                 f"--- {item} failed; last lines of its log:\n{tail}", err=True, fg=typer.colors.RED
             )
         raise typer.Exit(1)
+
+
+@app.command("repro-item", hidden=True)
+def repro_item(
+    item: Annotated[str, typer.Argument(help="matrix item, e.g. sweep@lunar-omega0-0")],
+    git_url: Annotated[str, typer.Option()],
+    rev: Annotated[str, typer.Option()],
+    remote_name: Annotated[str, typer.Option()],
+    remote_url: Annotated[str, typer.Option()],
+    needs: Annotated[list[str] | None, typer.Option(help="stage items restored first")] = None,
+    workdir: Annotated[str | None, typer.Option()] = None,
+    force: Annotated[bool, typer.Option()] = False,
+) -> None:
+    """One worker of `prefpipe repro --no-shared-fs`: run ITEM in a fresh clone of REV."""
+    iso = Isolated(git_url, rev, remote_name, remote_url, workdir)
+    try:
+        run_in_clone(item, needs or [], iso, force, say=typer.echo)
+    except subprocess.CalledProcessError as err:
+        typer.secho(
+            f"Error: {' '.join(map(str, err.cmd))} failed (exit {err.returncode})", err=True
+        )
+        raise typer.Exit(1) from None

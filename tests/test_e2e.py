@@ -70,7 +70,7 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
 
     params = yaml.safe_load((repo / "params.yaml").read_text())
     tasks = params["tasks"]
-    assert tasks == ["lunar", "social_nav"]
+    assert tasks == ["lunar", "social_nav", "hopper"]
     items = [
         f"{t}/wH{o['human']}_s{s}" for t in tasks for o in params["omegas"] for s in params["seeds"]
     ]
@@ -107,18 +107,14 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     # Nothing to do on a second run.
     assert _ran(_sh(["dvc", "repro"], repo)) == set()
 
-    # Change one Omega: only its two matrix items and the report run.
+    # Change one Omega: only its matrix items (one sweep, one evaluate per task) and the report.
     text = (repo / "params.yaml").read_text()
     new = text.replace("{beta: 0.0, human: 1.0}", "{beta: 0.1, human: 0.9}")
     assert new != text
     (repo / "params.yaml").write_text(new)
     out = _sh(["dvc", "repro"], repo)
-    assert _ran(out) == {
-        "sweep@lunar-omega1-0",
-        "evaluate@lunar-omega1-0",
-        "sweep@social_nav-omega1-0",
-        "evaluate@social_nav-omega1-0",
-        "report",
+    assert _ran(out) == {f"{s}@{t}-omega1-0" for s in ("sweep", "evaluate") for t in tasks} | {
+        "report"
     }
     assert (repo / "data/sweep/lunar/wH0.9_s0/policy.zip").is_file()
     html = (repo / "reports" / "index.html").read_text()

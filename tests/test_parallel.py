@@ -89,6 +89,19 @@ def test_missing_engine_is_one_clear_message(monkeypatch) -> None:
         make_runner("slurm")
 
 
+def test_slurm_engine_runs_items_through_submitit(tmp_path: Path) -> None:
+    """No Slurm here: submitit's local executor runs the same job objects, pickled through its
+    folder, that sbatch would; the worker's own Python and single-threaded env are used."""
+    pytest.importorskip("submitit")
+    from prefpipe.parallel import PYTHON, SlurmRunner
+
+    runner = SlurmRunner(folder=tmp_path / "submitit", cluster="local")
+    code = "import os, sys; print(sys.executable, os.environ['OMP_NUM_THREADS']); sys.exit(3)"
+    log = tmp_path / "logs" / "x.log"
+    assert runner.run("x", [PYTHON, "-c", code], None, log) == 3
+    assert log.read_text().split() == [sys.executable, "1"]
+
+
 # --- the real thing: the smoke pipeline in temporary copies ---------------------------------
 
 import shutil  # noqa: E402
@@ -109,6 +122,12 @@ def _artifact_hashes(repo: Path) -> dict[str, str]:
             if o["path"].startswith("data/"):
                 out[o["path"]] = o["md5"]
     return out
+
+
+def _n_matrix(repo: Path) -> int:
+    """sweep + evaluate items: task x Omega x seed, twice."""
+    p = yaml.safe_load((repo / "params.yaml").read_text())
+    return 2 * len(p["tasks"]) * len(p["omegas"]) * len(p["seeds"])
 
 
 @pytest.fixture(scope="module")
@@ -132,8 +151,11 @@ def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, eng
     shutil.copy(repo / "profiles" / "smoke.yaml", repo / "params.yaml")
     _sh(["git", "init", "-q"], repo)
     out = _sh(["prefpipe", "repro", "--jobs", "2", "--engine", engine], repo)
-    assert "matrix items to run, 2 at a time" in out
-    assert re.search(r"8 done \(0 from cache\), 0 failed, 0 skipped", out), out[-2000:]
+    n = _n_matrix(repo)
+    m = re.search(rf"{n} of {n} matrix items and (\d+) upstream stage items to run, 2 at", out)
+    assert m and int(m[1]) >= 12, out[-2000:]  # three tasks' baselines, rollouts, ... side by side
+    done = n + int(m[1])
+    assert f"{done} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
     seq, par = _artifact_hashes(sequential), _artifact_hashes(repo)
     assert seq.keys() == par.keys() and len(seq) >= 12
     assert seq == par
@@ -145,3 +167,129 @@ def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, eng
         env=dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"),
     )
     assert "up to date" in status.stdout, status.stdout
+
+
+# --- no shared filesystem: workers clone the pushed commit, data goes through the DVC remote --
+
+from prefpipe.parallel import IsolatedModeError, isolated_setup, plan  # noqa: E402
+
+TOY = """\
+stages:
+  prep:
+    cmd: python -c "open('prep.txt','w').write(open('src.txt').read() * 2)"
+    deps: [src.txt]
+    outs: [prep.txt]
+  sweep:
+    matrix:
+      k: [1, 2, 3]
+    cmd: python -c "import sys; k=${item.k}; k == int(open('fail.txt').read()) and sys.exit(1);
+      open(f'out{k}.txt','w').write(open('prep.txt').read() + str(k))"
+    deps: [prep.txt, fail.txt]
+    outs: ["out${item.k}.txt"]
+"""
+
+
+def _git(args: list[str], cwd: Path) -> str:
+    return _sh(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd)
+
+
+def _toy(tmp_path: Path, fail: int) -> tuple[Path, Path, Path]:
+    """A bare git origin, a DVC remote directory and a driver clone of a toy pipeline whose
+    sweep item ``fail`` exits 1."""
+    origin, remote, drv = tmp_path / "origin.git", tmp_path / "dvc-remote", tmp_path / "driver"
+    remote.mkdir()
+    _git(["init", "-q", "--bare", str(origin)], tmp_path)
+    _git(["clone", "-q", str(origin), str(drv)], tmp_path)
+    (drv / "dvc.yaml").write_text(TOY)
+    (drv / "src.txt").write_text("s")
+    (drv / "fail.txt").write_text(str(fail))
+    _sh(["dvc", "init", "-q"], drv)
+    _sh(["dvc", "config", "core.analytics", "false"], drv)
+    # The remote lives in config.local, which a clone does not get: the driver must pass it.
+    _sh(["dvc", "remote", "add", "--local", "-d", "store", str(remote)], drv)
+    _git(["add", "-A"], drv)
+    _git(["commit", "-qm", "toy"], drv)
+    _git(["push", "-q", "origin", "HEAD"], drv)
+    return origin, remote, drv
+
+
+def test_no_shared_fs_refuses_what_workers_could_not_reproduce(tmp_path: Path) -> None:
+    _, _, drv = _toy(tmp_path, fail=0)
+    p = plan(drv)
+    assert isolated_setup(drv, p, None, None).remote_url == str(tmp_path / "dvc-remote")
+    (drv / "fail.txt").write_text("2")
+    with pytest.raises(IsolatedModeError, match=r"uncommitted changes .*: fail.txt"):
+        isolated_setup(drv, p, None, None)
+    _git(["commit", "-qam", "not pushed"], drv)
+    with pytest.raises(IsolatedModeError, match=r"is not on .*origin.git: git push it first"):
+        isolated_setup(drv, p, None, None)
+    _git(["push", "-q", "origin", "HEAD"], drv)
+    (drv / "notes.txt").write_text("not a dependency")  # untracked, read by no stage: fine
+    _sh(["dvc", "remote", "remove", "--local", "store"], drv)
+    with pytest.raises(IsolatedModeError, match="no default DVC remote"):
+        isolated_setup(drv, p, None, None)
+
+
+def test_no_shared_fs_reports_a_failed_item_and_restores_the_others(tmp_path: Path) -> None:
+    _, remote, drv = _toy(tmp_path, fail=2)
+    nodes = tmp_path / "nodes"
+    res = subprocess.run(
+        ["prefpipe", "repro", "--no-shared-fs", "--jobs", "2", "--workdir", str(nodes)],
+        cwd=drv,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"),
+    )
+    err = res.stderr
+    assert res.returncode == 1, err
+    assert "2 done (0 from cache), 1 failed, 0 skipped" in err
+    assert "2 restored from the run-cache, 0 ran again here" in err
+    assert "sweep@2 failed; last lines of its log" in err and "its clone is kept" in err
+    assert (drv / "out1.txt").read_text() == "ss1" and (drv / "out3.txt").read_text() == "ss3"
+    assert not (drv / "out2.txt").exists()
+    lock = yaml.safe_load((drv / "dvc.lock").read_text())["stages"]
+    assert {"prep", "sweep@1", "sweep@3"} <= lock.keys() and "sweep@2" not in lock
+    # The worker restored prep from the run-cache the driver pushed; it did not run it again.
+    log = (drv / ".prefpipe" / "logs" / "sweep@1.log").read_text()
+    assert "Stage 'prep' is cached - skipping run" in log and "Running stage 'sweep@1'" in log
+    assert "Running stage 'prep'" not in log
+    clones = list((nodes / "prefpipe-work").iterdir())
+    assert len(clones) == 1 and clones[0].name.startswith("sweep_2-")  # kept for debugging
+    assert any((remote / "runs").rglob("*"))
+
+
+@pytest.mark.e2e
+def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_path: Path) -> None:
+    """The smoke pipeline with workers in their own clones: the driver restores every item,
+    and a second clone of the pushed commit gets everything from the remote, running nothing."""
+    origin, remote = tmp_path / "origin.git", tmp_path / "dvc-remote"
+    drv, other = tmp_path / "driver", tmp_path / "other"
+    remote.mkdir()
+    drv.mkdir()
+    _copy_repo(drv)
+    shutil.copy(drv / "profiles" / "smoke.yaml", drv / "params.yaml")
+    _git(["init", "-q", "--bare", str(origin)], tmp_path)
+    _git(["init", "-q"], drv)
+    _git(["add", "-A"], drv)
+    _git(["commit", "-qm", "smoke"], drv)
+    _git(["remote", "add", "origin", str(origin)], drv)
+    _git(["push", "-q", "origin", "HEAD:main"], drv)
+    _sh(["dvc", "remote", "add", "--local", "-d", "store", str(remote)], drv)
+    out = _sh(
+        ["prefpipe", "repro", "--no-shared-fs", "--jobs", "2", "--workdir", str(tmp_path)], drv
+    )
+    n = _n_matrix(drv)
+    assert f"{n} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
+    assert f"{n} restored from the run-cache, 0 ran again here" in out
+    assert _artifact_hashes(drv) == _artifact_hashes(sequential)
+    assert not list((tmp_path / "prefpipe-work").iterdir())  # clones removed after success
+    status = _sh(["dvc", "status"], drv)
+    assert "up to date" in status, status
+    _git(["clone", "-q", "-b", "main", str(origin), str(other)], tmp_path)
+    _sh(["dvc", "remote", "add", "--local", "-d", "store", str(remote)], other)
+    items = [k for k in yaml.safe_load((drv / "dvc.lock").read_text())["stages"] if "@" in k]
+    items = [k for k in items if k.split("@")[0] in ("sweep", "evaluate")]
+    assert len(items) == n
+    again = _sh(["dvc", "repro", "--pull", *items], other)
+    assert "Running stage" not in again, again[-3000:]
+    assert _artifact_hashes(other) == _artifact_hashes(sequential)

@@ -1,0 +1,79 @@
+"""Hopper-v5 (MuJoCo): the oracle prefers high jumps.
+
+The paper (Sec. V-B) states the preference ("a human oracle is designed to prefer high jumps")
+and the metric ("the average height across time-steps"; Table I: 0.97 m for the baseline,
+1.10-1.16 m with preferences) but not R_p. Our definitions, from the observation (Hopper-v5
+leaves out the x position: ``obs[0]`` is the torso height z, ``obs[1]`` its angle, ``obs[5]``
+the forward velocity):
+
+- metric: the mean torso height z over all steps, in metres;
+- R_p(s_t) = min(max(z_t - 1.25, 0), 0.5): height above the standing height (1.25 m, where
+  every episode starts), capped at 0.5 m. Standing tall or hopping low earns nothing, so R_p
+  cannot be had by standing still; the cap keeps one lucky launch from outweighing a segment of
+  steady hopping. R_p is never negative: the episode ends when the hopper falls (z < 0.7 or a
+  tilt beyond 0.2 rad), and a negative term would make falling early pay (the sign pitfall of
+  learned rewards on early-ending tasks); the env's own +1 per healthy step already makes
+  falling cost.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from prefpipe.tasks.base import Task
+
+# MuJoCo picks its OpenGL backend when it is first imported: headless EGL (Mesa's libEGL,
+# installed by `make system-deps`) unless the user chose another.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+_Z, _ANGLE, _VX = range(3)
+STAND_HEIGHT = 1.25
+"""Torso height at reset (m)."""
+HEIGHT_CAP = 0.5
+"""Most height above STAND_HEIGHT that R_p credits (m)."""
+DT = 0.008
+"""Hopper-v5's control time step (frame_skip 4 x 0.002 s)."""
+
+
+class HopperTask(Task):
+    name = "hopper"
+    env_id = "Hopper-v5"
+    feature_names = ("z", "angle", "vx")
+    metric_name = "mean torso height"
+    metric_unit = "m"
+
+    def features(self, obs: np.ndarray, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
+        return np.asarray(obs[:, [0, 1, 5]], dtype=np.float32)
+
+    def preference_reward(self, features: np.ndarray) -> np.ndarray:
+        above = np.clip(features[..., _Z] - STAND_HEIGHT, 0.0, HEIGHT_CAP)
+        return above.astype(np.float32)
+
+    def metric(self, features: np.ndarray) -> float:
+        if len(features) == 0:
+            return float("nan")
+        return float(np.mean(features[:, _Z]))
+
+    def episode_stats(
+        self, features: np.ndarray, env_rewards: np.ndarray, terminated: bool
+    ) -> dict[str, float]:
+        return {
+            "length": float(len(env_rewards)),
+            # Hopper terminates only when it falls (no longer healthy); named "crash" as in the
+            # other tasks, so the report flags an Omega whose policies learn to fall early.
+            "crash": float(terminated),
+            "timeout": float(not terminated),
+            "distance": float(np.sum(features[:, _VX]) * DT) if len(features) else 0.0,
+            "max_height": float(np.max(features[:, _Z])) if len(features) else float("nan"),
+        }
+
+    def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
+        x = np.cumsum(features[:, _VX]) * DT
+        return {"torso": np.stack([x, features[:, _Z]], axis=1)}
+
+
+TASK = HopperTask()
