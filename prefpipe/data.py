@@ -87,6 +87,13 @@ class Rollouts:
     feature_names: tuple[str, ...]
 
     def __post_init__(self) -> None:
+        for name, ndim in [
+            ("obs", 2), ("act", 2), ("features", 2), ("env_reward", 1), ("start", 1),
+            ("length", 1), ("terminated", 1), ("terminal_obs", 2),
+        ]:  # fmt: skip
+            shape = np.shape(getattr(self, name))
+            if len(shape) != ndim:
+                raise DataError(f"rollouts field {name} has shape {shape}: must be {ndim}-D")
         n = len(self.env_reward)
         for name in ("obs", "act", "features"):
             if len(getattr(self, name)) != n:
@@ -133,8 +140,14 @@ class Rollouts:
     def episode(self, e: int) -> Episode:
         """Episode ``e`` as an :class:`Episode`."""
         s = slice(int(self.start[e]), int(self.start[e] + self.length[e]))
+        terminated = bool(self.terminated[e])
         return Episode(
-            self.obs[s], self.act[s], self.env_reward[s], self.features[s], bool(self.terminated[e])
+            self.obs[s],
+            self.act[s],
+            self.env_reward[s],
+            self.features[s],
+            terminated,
+            self.terminal_obs[e] if terminated else None,
         )
 
     def save(self, path: Path) -> None:
@@ -297,7 +310,22 @@ def make_queries(
 
 
 def query_segments(rollouts: Rollouts, queries: pd.DataFrame, k: int) -> tuple[Segments, Segments]:
-    """The two segments of every query, in table order."""
+    """The two segments of every query, in table order.
+
+    Raises:
+        DataError: naming the first query whose segment lies outside the rollouts.
+    """
+    for side in ("a", "b"):
+        ep = queries[f"episode_{side}"].to_numpy()
+        st = queries[f"start_{side}"].to_numpy()
+        ok = (ep >= 0) & (ep < rollouts.n_episodes)
+        ok[ok] &= (st[ok] >= 0) & (st[ok] < rollouts.length[ep[ok]])
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            raise DataError(
+                f"query {queries['query_id'].iloc[i]}: episode_{side} = {ep[i]}, start_{side} = "
+                f"{st[i]} lies outside the rollouts ({rollouts.n_episodes} episodes)"
+            )
     return (
         Segments.gather(
             rollouts, queries["episode_a"].to_numpy(), queries["start_a"].to_numpy(), k

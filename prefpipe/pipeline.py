@@ -223,7 +223,21 @@ def build_queries(
 
 
 def load_queries(path: Path) -> pd.DataFrame:
-    return read_table(path, QUERY_COLUMNS)
+    """The queries table, its index columns checked to be whole numbers >= 0 (a hand-edited
+    table gets the file, row and column of its first bad cell)."""
+    df = read_table(path, QUERY_COLUMNS)
+    header = 1 if path.suffix != ".parquet" else 0  # CSV rows count from the header line
+    for col in QUERY_COLUMNS:
+        values = pd.to_numeric(df[col], errors="coerce").to_numpy(dtype=float)
+        bad = ~np.isfinite(values) | (values < 0) | (values != np.round(values))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise DataError(
+                f"{path}: row {i + 1 + header}: {col} = {df[col].iloc[i]!r}: must be a whole "
+                "number >= 0"
+            )
+        df[col] = values.astype(np.int64)
+    return df
 
 
 # --- 4. label (and the human-study stages around it) --------------------------------------

@@ -112,3 +112,58 @@ def test_join_labels_rejects_empty_duplicate_and_non_numeric(tmp_path, rollouts:
     )
     with pytest.raises(DataError, match=r"row 3: .* is not a number"):
         join_labels(q, text, path)
+
+
+def test_episode_keeps_its_absorbing_state(rollouts: Rollouts) -> None:
+    for e in range(rollouts.n_episodes):
+        ep = rollouts.episode(e)
+        np.testing.assert_array_equal(ep.terminal_obs, rollouts.terminal_obs[e])
+    again = Rollouts.from_episodes(
+        [rollouts.episode(e) for e in range(rollouts.n_episodes)], rollouts.feature_names
+    )
+    np.testing.assert_array_equal(again.terminal_obs, rollouts.terminal_obs)
+
+
+def test_a_rollouts_file_with_a_field_of_the_wrong_shape_is_one_error(
+    tmp_path, rollouts: Rollouts
+) -> None:
+    fields = {
+        "obs": rollouts.obs,
+        "act": rollouts.act,
+        "env_reward": rollouts.env_reward,
+        "features": rollouts.features[:, 0],  # 1-D
+        "start": rollouts.start,
+        "length": rollouts.length,
+        "terminated": rollouts.terminated,
+        "terminal_obs": rollouts.terminal_obs,
+        "feature_names": np.array(["f0"]),
+    }
+    np.savez(tmp_path / "flat.npz", **fields)
+    with pytest.raises(DataError, match=r"flat.npz: rollouts field features has shape \(67,\)"):
+        Rollouts.load(tmp_path / "flat.npz")
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+@pytest.mark.parametrize("bad", [float("nan"), 2.5, -1.0])
+def test_a_hand_edited_queries_table_names_file_row_and_column(
+    tmp_path, rollouts: Rollouts, suffix: str, bad: float
+) -> None:
+    from prefpipe.data import write_table
+    from prefpipe.pipeline import load_queries
+
+    q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0)).astype({"start_b": float})
+    q.loc[3, "start_b"] = bad
+    path = tmp_path / f"queries{suffix}"
+    write_table(q, path)
+    row = 5 if suffix == ".csv" else 4  # CSV: line 1 is the header
+    with pytest.raises(DataError, match=rf"queries{suffix}: row {row}: start_b = .*whole number"):
+        load_queries(path)
+
+
+def test_a_query_outside_the_rollouts_is_named(rollouts: Rollouts) -> None:
+    from prefpipe.data import query_segments
+
+    q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0))
+    q.loc[2, "episode_b"] = rollouts.n_episodes
+    with pytest.raises(DataError, match=r"query 2: episode_b = 3, start_b = \d+ lies outside"):
+        query_segments(rollouts, q, 10)
