@@ -51,6 +51,14 @@ class EngineMissing(RuntimeError):
     """The chosen engine's optional dependency is not installed."""
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_items`; ``outcome`` holds the items that had finished."""
+
+    def __init__(self, outcome: Outcome):
+        super().__init__()
+        self.outcome = outcome
+
+
 class IsolatedModeError(RuntimeError):
     """The repo is not in a state that workers without a shared filesystem can reproduce."""
 
@@ -262,14 +270,23 @@ def run_captured(cmd: list[str], cwd: str | None) -> tuple[int, bytes]:
     """Runs ``cmd`` where this function runs (a Ray or Slurm worker), with that worker's Python
     and environment; returns the exit code and the output, which the driver writes to the log
     (the driver's log folder need not exist on the worker)."""
+    if cwd is not None and not os.path.isdir(cwd):
+        msg = f"prefpipe: {cwd} does not exist on this worker; use --no-shared-fs\n"
+        return 2, msg.encode()
     with tempfile.TemporaryFile() as f:
-        rc = subprocess.run(
-            resolve(cmd),
-            cwd=cwd if cwd and os.path.isdir(cwd) else None,
-            stdout=f,
-            stderr=subprocess.STDOUT,
-            env=worker_env(),
-        ).returncode
+        p = subprocess.Popen(
+            resolve(cmd), cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env=worker_env(),
+            start_new_session=True,
+        )  # fmt: skip
+        try:
+            rc = p.wait()
+        except BaseException:  # cancelled: stop dvc and the stage it runs, not just dvc
+            _signal_group(p, signal.SIGINT)
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                _signal_group(p, signal.SIGKILL)
+            raise
         f.seek(0)
         return rc, f.read()
 
@@ -308,9 +325,9 @@ class RayRunner:
         return int(rc)
 
     def cancel(self) -> None:
-        for ref in self._refs:
+        for ref in self._refs:  # KeyboardInterrupt in the task: it stops its process group
             try:
-                self.ray.cancel(ref, force=True)
+                self.ray.cancel(ref)
             except Exception:  # already finished
                 pass
 
@@ -436,7 +453,13 @@ def run_items(
                 for fut in finished:
                     item = running.pop(fut)
                     log = cwd / LOG_DIR / f"{item.replace('/', '_')}.log"
-                    rc = fut.result()
+                    try:
+                        rc = fut.result()
+                    except Exception as err:  # the engine lost it: Ray task, Slurm job
+                        rc = 1
+                        log.parent.mkdir(parents=True, exist_ok=True)
+                        with open(log, "a") as f:
+                            f.write(f"\nprefpipe: the engine lost this item: {err!r}\n")
                     text = log.read_text(errors="replace") if log.exists() else ""
                     if rc == 0:
                         out.done.append(item)
@@ -449,7 +472,7 @@ def run_items(
         except KeyboardInterrupt:
             say("interrupted: stopping all workers")
             runner.cancel()
-            raise
+            raise Interrupted(out) from None
     return out
 
 
@@ -487,7 +510,13 @@ def isolated_setup(root: Path, p: Plan, git_url: str | None, workdir: str | None
             raise IsolatedModeError(
                 "no git remote 'origin': pass --git-url, the repo the workers clone"
             ) from None
-    dirty = _dirty_sources(root, p.sources)
+    if (
+        "://" not in git_url
+        and ":" not in git_url.split("/")[0]
+        and not Path(git_url).is_absolute()
+    ):
+        git_url = str((root / git_url).resolve())  # a local path: workers clone elsewhere
+    dirty = _dirty_sources(root, (*p.sources, "stages", "prefpipe", "pyproject.toml"))
     if dirty:
         shown = ", ".join(dirty[:5]) + (" ..." if len(dirty) > 5 else "")
         raise IsolatedModeError(
@@ -514,18 +543,32 @@ def isolated_setup(root: Path, p: Plan, git_url: str | None, workdir: str | None
 
 
 def _dirty_sources(root: Path, sources: Sequence[str]) -> list[str]:
-    out = _git(["status", "--porcelain=v1", "-z", "--untracked-files=all"], root)
+    prefix = _git(["rev-parse", "--show-prefix"], root).strip()  # the DVC repo may be a subdir
+    fields = _git(["status", "--porcelain=v1", "-z", "--untracked-files=all"], root).split("\0")
+    paths = []
+    i = 0
+    while i < len(fields):
+        entry = fields[i]
+        i += 1
+        if not entry:
+            continue
+        paths.append(entry[3:])
+        if entry[0] in "RC":  # a rename or copy: its source path is the next field
+            paths.append(fields[i])
+            i += 1
     dirty = []
-    for entry in out.split("\0"):
-        path = entry[3:]
-        if entry and any(path == s or path.startswith(s.rstrip("/") + "/") for s in sources):
-            dirty.append(path)
+    for path in paths:
+        if not path.startswith(prefix):
+            continue
+        rel = path[len(prefix) :]
+        if any(rel == s or rel.startswith(s.rstrip("/") + "/") for s in sources):
+            dirty.append(rel)
     return dirty
 
 
 def _on_remote(root: Path, git_url: str, rev: str) -> bool:
     try:
-        refs = _git(["ls-remote", git_url], root).split()[::2]
+        refs = _git(["ls-remote", "--heads", "--tags", git_url], root).split()[::2]
     except subprocess.CalledProcessError as err:
         raise IsolatedModeError(f"git ls-remote {git_url} failed: {err.stderr.strip()}") from None
     for sha in set(refs):
@@ -579,34 +622,95 @@ def run_in_clone(
     try:
         step(["git", "clone", "--quiet", "--no-checkout", iso.git_url, str(clone)], base)
         step(["git", "checkout", "--quiet", "--detach", iso.rev], clone)
-        default = subprocess.run(
-            [*dvc, "remote", "default"], cwd=clone, env=env, capture_output=True, text=True
-        ).stdout.strip()
-        if default != iso.remote_name:
-            step([*dvc, "remote", "add", "--local", "--force", "--default", iso.remote_name,
-                  iso.remote_url], clone)  # fmt: skip
+        step([*dvc, "remote", "add", "--local", "--force", "--default", iso.remote_name,
+              iso.remote_url], clone)  # fmt: skip
+        say("$ (fetch the run-cache and its cache: false outputs)")
+        pull_run_cache(clone, iso.remote_name)
         if needs:  # restored from the run-cache, not run again
             step([*dvc, "repro", "--pull", *needs], clone)
-        step([*dvc, "repro", "--single-item", *(["--force"] if force else []), item], clone)
-        step([*dvc, "push", "--run-cache", item], clone)
+        force_flag = ["--force"] if force else []
+        step([*dvc, "repro", "--pull", "--single-item", *force_flag, item], clone)
+        say("$ (push the outputs, the run-cache and its cache: false outputs)")
+        push_run_cache(clone, iso.remote_name, [item])
     except subprocess.CalledProcessError:
         say(f"{item}: failed; its clone is kept at {clone}")
         raise
     shutil.rmtree(clone, ignore_errors=True)
 
 
-def restore_items(root: Path, items: Sequence[str]) -> tuple[list[str], list[str]]:
+def restore_items(
+    root: Path, items: Sequence[str], remote: str, order: dict[str, tuple[str, ...]]
+) -> tuple[list[str], list[str], dict[str, str]]:
     """Checks the items out from the run-cache the workers pushed and records them in dvc.lock.
 
+    Args:
+        order: every item's ancestors; an item is restored after them (DVC runs
+            ``--single-item`` targets in the order given).
+
     Returns:
-        (restored, ran): items restored, and items DVC had to run here because the run-cache
-        held no result for them (a worker computed something else: check the logs).
+        (restored, ran, lost): items restored; items DVC had to run here because the run-cache
+        held no result for them (a worker computed something else: check the logs); items
+        still not up to date, with DVC's output.
     """
     if not items:
-        return [], []
-    out = _dvc(["repro", "--pull", "--single-item", *items], root, capture=True)
-    ran = [i for i in items if f"Running stage '{i}'" in out]
-    return [i for i in items if i not in ran], ran
+        return [], [], {}
+    pull_run_cache(root, remote)
+    ordered = sorted(items, key=lambda i: (len(order.get(i, ())), i))
+    cmd = [sys.executable, "-m", "dvc", "repro", "--pull", "--single-item", *ordered]
+    res = subprocess.run(cmd, cwd=root, capture_output=True, text=True, env=worker_env())
+    text = res.stdout + res.stderr
+    ran = [i for i in ordered if f"Running stage '{i}'" in text]
+    stale = _stale(root, list(ordered))
+    tail = "\n".join(text.splitlines()[-15:])
+    lost = {i: f"not restored from the run-cache:\n{tail}" for i in ordered if i in stale}
+    restored = [i for i in ordered if i not in ran and i not in lost]
+    return restored, [i for i in ran if i not in lost], lost
+
+
+# DVC's ``push --run-cache`` sends the run entries and the targets' cached outputs, but not the
+# ``cache: false`` outputs (metrics, plots) an entry records, although ``dvc repro`` commits them
+# to the cache for that entry; without them a clone cannot restore the stage and runs it again.
+# These two helpers move those objects too.
+
+
+def push_run_cache(root: Path, remote: str, targets: Sequence[str]) -> None:
+    """``dvc push --run-cache targets`` plus the cache: false outputs of every run entry."""
+    _dvc(["push", "--run-cache", "-r", remote, *targets], root, capture=True)
+    from dvc.repo import Repo
+
+    with Repo(str(root)) as repo:
+        objs = _uncached_objects(repo)
+        if objs:
+            repo.cloud.push(objs, remote=remote)
+
+
+def pull_run_cache(root: Path, remote: str) -> None:
+    """Fetches the remote's run entries and the cache: false outputs they record (the cached
+    outputs come with ``dvc repro --pull``). An object missing on the remote is skipped: its
+    stage then runs again, which is slow but not wrong."""
+    from dvc.repo import Repo
+
+    with Repo(str(root)) as repo:
+        repo.stage_cache.pull(remote)
+        objs = _uncached_objects(repo)
+        if objs:
+            try:
+                repo.cloud.pull(objs, remote=remote)
+            except Exception:  # dvc reports missing objects as several error types
+                pass
+
+
+def _uncached_objects(repo: Any) -> list[Any]:
+    from dvc_data.hashfile.hash_info import HashInfo
+
+    paths = {str(o.def_path) for st in repo.index.stages for o in st.outs if not o.use_cache}
+    objs = set()
+    for f in Path(repo.stage_cache.cache_dir).glob("*/*/*"):
+        entry = yaml.safe_load(f.read_text()) or {}
+        for out in entry.get("outs", []):
+            if out.get("path") in paths and out.get("md5"):
+                objs.add(HashInfo("md5", out["md5"]))
+    return sorted(objs, key=lambda h: h.value)
 
 
 def parallel_repro(
@@ -645,8 +749,13 @@ def parallel_repro(
         needed = sorted({n for v in p.needs.values() for n in v if n not in p.items})
         say(f"pushing {len(needed)} stage outputs and the run-cache to DVC remote "
             f"'{iso.remote_name}'")  # fmt: skip
-        if needed:
-            _dvc(["push", "--run-cache", *needed], root, capture=True)
+        try:
+            push_run_cache(root, iso.remote_name, needed)
+        except Exception as err:  # dvc raises its own error types, or the CLI exits non-zero
+            detail = getattr(err, "stderr", None) or err
+            raise IsolatedModeError(
+                f"pushing to DVC remote '{iso.remote_name}' ({iso.remote_url}) failed: {detail}"
+            ) from None
     where = f"{engine}, isolated clones of {iso.rev[:10]}" if iso else engine
     n_matrix = sum(i in p.needs for i in p.items)
     say(
@@ -655,16 +764,25 @@ def parallel_repro(
     )
 
     def cmd_for(item: str) -> list[str]:
+        forced = force and item in p.needs  # matrix items only; upstream stages never
         if iso is None:
-            return item_command(item, force)
-        return isolated_command(item, p.needs[item], iso, force)
+            return item_command(item, forced)
+        return isolated_command(item, p.needs[item], iso, forced)
 
-    out = run_items(p.items, runner, jobs, root, say, cmd_for=cmd_for, shared_fs=iso is None)
+    try:
+        out = run_items(p.items, runner, jobs, root, say, cmd_for=cmd_for, shared_fs=iso is None)
+    except Interrupted as stop:
+        if iso is not None:  # what finished is on the remote: record it here too
+            restore_items(root, stop.outcome.done, iso.remote_name, p.needs)
+        raise KeyboardInterrupt from None
     if iso is not None:
         say(f"restoring {len(out.done)} items from the run-cache")
-        restored, ran = restore_items(root, sorted(out.done))
+        restored, ran, lost = restore_items(root, out.done, iso.remote_name, p.needs)
         for item in ran:
             say(f"warning: {item} was not in the run-cache and ran again here")
+        for item, why in lost.items():
+            out.done.remove(item)
+            out.failed[item] = why
         out.restored, out.reran = restored, ran
     if out.failed:
         return out

@@ -182,10 +182,20 @@ stages:
   sweep:
     matrix:
       k: [1, 2, 3]
-    cmd: python -c "import sys; k=${item.k}; k == int(open('fail.txt').read()) and sys.exit(1);
-      open(f'out{k}.txt','w').write(open('prep.txt').read() + str(k))"
+    cmd: python -c "import sys, json; k=${item.k}; k == int(open('fail.txt').read()) and sys.exit(1);
+      open(f'out{k}.txt','w').write(open('prep.txt').read() + str(k));
+      json.dump(dict(k=k), open(f'm{k}.json','w'))"
     deps: [prep.txt, fail.txt]
     outs: ["out${item.k}.txt"]
+    metrics:
+      - m${item.k}.json:
+          cache: false
+  evaluate:
+    matrix:
+      k: [1, 2, 3]
+    cmd: python -c "open('ev${item.k}.txt','w').write(open('out${item.k}.txt').read() + '!')"
+    deps: ["out${item.k}.txt"]
+    outs: ["ev${item.k}.txt"]
 """
 
 
@@ -242,17 +252,23 @@ def test_no_shared_fs_reports_a_failed_item_and_restores_the_others(tmp_path: Pa
     )
     err = res.stderr
     assert res.returncode == 1, err
-    assert "2 done (0 from cache), 1 failed, 0 skipped" in err
-    assert "2 restored from the run-cache, 0 ran again here" in err
+    assert "4 done (0 from cache), 1 failed, 1 skipped" in err
+    assert "4 restored from the run-cache, 0 ran again here" in err
     assert "sweep@2 failed; last lines of its log" in err and "its clone is kept" in err
-    assert (drv / "out1.txt").read_text() == "ss1" and (drv / "out3.txt").read_text() == "ss3"
-    assert not (drv / "out2.txt").exists()
+    assert (drv / "out1.txt").read_text() == "ss1" and (drv / "ev3.txt").read_text() == "ss3!"
+    assert (drv / "m3.json").read_text() == '{"k": 3}'  # a cache: false output came back too
+    assert not (drv / "out2.txt").exists() and not (drv / "ev2.txt").exists()
     lock = yaml.safe_load((drv / "dvc.lock").read_text())["stages"]
-    assert {"prep", "sweep@1", "sweep@3"} <= lock.keys() and "sweep@2" not in lock
-    # The worker restored prep from the run-cache the driver pushed; it did not run it again.
-    log = (drv / ".prefpipe" / "logs" / "sweep@1.log").read_text()
-    assert "Stage 'prep' is cached - skipping run" in log and "Running stage 'sweep@1'" in log
-    assert "Running stage 'prep'" not in log
+    assert {"prep", "sweep@1", "sweep@3", "evaluate@1", "evaluate@3"} <= lock.keys()
+    assert "sweep@2" not in lock and "evaluate@2" not in lock
+    # Each worker restored what its item needs from the run-cache (prep, and for an evaluate
+    # item its sweep item, pushed by another worker); it ran only its own item.
+    logs = tmp_path / "driver" / ".prefpipe" / "logs"
+    for item, ancestors in [("sweep@1", ["prep"]), ("evaluate@3", ["prep", "sweep@3"])]:
+        log = (logs / f"{item}.log").read_text()
+        assert set(re.findall(r"Running stage '([^']+)'", log)) == {item}, log
+        for a in ancestors:
+            assert f"Stage '{a}' is cached - skipping run" in log, log
     clones = list((nodes / "prefpipe-work").iterdir())
     assert len(clones) == 1 and clones[0].name.startswith("sweep_2-")  # kept for debugging
     assert any((remote / "runs").rglob("*"))
