@@ -235,6 +235,11 @@ def test_no_shared_fs_refuses_what_workers_could_not_reproduce(tmp_path: Path) -
         isolated_setup(drv, p, None, None)
     _git(["push", "-q", "origin", "HEAD"], drv)
     (drv / "notes.txt").write_text("not a dependency")  # untracked, read by no stage: fine
+    isolated_setup(drv, p, None, None)
+    _git(["mv", "src.txt", "moved.txt"], drv)  # a staged rename: its source is a dependency
+    with pytest.raises(IsolatedModeError, match=r"uncommitted changes .*src.txt"):
+        isolated_setup(drv, p, None, None)
+    _git(["mv", "moved.txt", "src.txt"], drv)
     _sh(["dvc", "remote", "remove", "--local", "store"], drv)
     with pytest.raises(IsolatedModeError, match="no default DVC remote"):
         isolated_setup(drv, p, None, None)
