@@ -333,11 +333,22 @@ class RayRunner:
 
 
 class SlurmRunner:
-    """One submitit job per item (``slurm`` on a cluster; submitit's local executor elsewhere,
-    ``cluster="local"``). submitit's own folder must be shared with the nodes, as on any Slurm
-    site; the repo need not be (``isolated``)."""
+    """submitit jobs (``slurm`` on a cluster; submitit's local executor elsewhere,
+    ``cluster="local"``). Items that become ready together (all sweep items once their tasks'
+    reward models exist) go in as one job array; an item's evaluation, ready later, in a later
+    array. submitit's own folder must be shared with the nodes, as on any Slurm site; the repo
+    need not be (``isolated``).
 
-    def __init__(self, folder: Path = Path(".prefpipe") / "submitit", cluster: str | None = None):
+    Args:
+        batch_seconds: how long a submission waits for others to join its array.
+    """
+
+    def __init__(
+        self,
+        folder: Path = Path(".prefpipe") / "submitit",
+        cluster: str | None = None,
+        batch_seconds: float = 1.0,
+    ):
         try:
             import submitit
         except ImportError:
@@ -346,19 +357,41 @@ class SlurmRunner:
             ) from None
         self.executor = submitit.AutoExecutor(folder=folder, cluster=cluster)
         self.executor.update_parameters(cpus_per_task=1, timeout_min=24 * 60)
-        self._jobs: list[object] = []
+        self.batch_seconds = batch_seconds
+        self._jobs: list[Any] = []
+        self._queue: list[tuple[list[str], str | None, Future[Any]]] = []
+        self._lock = threading.Lock()
+        self.arrays: list[int] = []
+        """Size of every array submitted (for tests and logs)."""
 
     def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int:
-        job = self.executor.submit(run_captured, cmd, str(cwd) if cwd else None)
-        self._jobs.append(job)
-        rc, out = job.result()
+        fut: Future[Any] = Future()
+        with self._lock:
+            self._queue.append((cmd, str(cwd) if cwd else None, fut))
+            first = len(self._queue) == 1
+        if first:  # this caller submits the array once the others had time to join
+            time.sleep(self.batch_seconds)
+            with self._lock:
+                batch, self._queue = self._queue, []
+            try:
+                with self.executor.batch():
+                    jobs = [self.executor.submit(run_captured, c, w) for c, w, _ in batch]
+            except Exception as err:
+                for *_, f in batch:
+                    f.set_exception(err)
+            else:
+                self._jobs += jobs
+                self.arrays.append(len(jobs))
+                for job, (*_, f) in zip(jobs, batch, strict=True):
+                    f.set_result(job)
+        rc, out = fut.result().result()
         _write_log(log, out)
         return int(rc)
 
     def cancel(self) -> None:
         for job in self._jobs:
             try:
-                job.cancel()  # type: ignore[attr-defined]
+                job.cancel()
             except Exception:
                 pass
 

@@ -93,13 +93,27 @@ def test_slurm_engine_runs_items_through_submitit(tmp_path: Path) -> None:
     """No Slurm here: submitit's local executor runs the same job objects, pickled through its
     folder, that sbatch would; the worker's own Python and single-threaded env are used."""
     pytest.importorskip("submitit")
-    from prefpipe.parallel import PYTHON, SlurmRunner
+    from prefpipe.parallel import LOG_DIR, PYTHON, SlurmRunner
 
-    runner = SlurmRunner(folder=tmp_path / "submitit", cluster="local")
+    runner = SlurmRunner(folder=tmp_path / "submitit", cluster="local", batch_seconds=0.5)
     code = "import os, sys; print(sys.executable, os.environ['OMP_NUM_THREADS']); sys.exit(3)"
     log = tmp_path / "logs" / "x.log"
     assert runner.run("x", [PYTHON, "-c", code], None, log) == 3
     assert log.read_text().split() == [sys.executable, "1"]
+    # Items ready at the same time go in as one job array; their dependents in a later one.
+    items = {"sweep@a": (), "sweep@b": (), "sweep@c": (), "evaluate@a": ("sweep@a",)}
+    out = run_items(
+        items,
+        runner,
+        jobs=3,
+        cwd=tmp_path,
+        say=lambda m: None,
+        cmd_for=lambda i: [PYTHON, "-c", f"print('{i}')"],
+        shared_fs=False,
+    )
+    assert sorted(out.done) == sorted(items) and not out.failed
+    assert runner.arrays == [1, 3, 1]
+    assert (tmp_path / LOG_DIR / "evaluate@a.log").read_text().strip() == "evaluate@a"
 
 
 # --- the real thing: the smoke pipeline in temporary copies ---------------------------------
