@@ -327,4 +327,6 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     assert len(items) == n
     again = _sh(["dvc", "repro", "--pull", *items], other)
     assert "Running stage" not in again, again[-3000:]
-    assert _artifact_hashes(other) == _artifact_hashes(sequential)
+    got, want = _artifact_hashes(other), _artifact_hashes(sequential)
+    assert {k for k in want if k.startswith("data/sweep/")} <= got.keys()
+    assert got == {k: want[k] for k in got}  # the items and what they need; not the clips
