@@ -196,7 +196,8 @@ stages:
   sweep:
     matrix:
       k: [1, 2, 3]
-    cmd: python -c "import sys, json; k=${item.k}; k == int(open('fail.txt').read()) and sys.exit(1);
+    cmd: python -c "import sys, json; k=${item.k};
+      k == int(open('fail.txt').read()) and sys.exit(1);
       open(f'out{k}.txt','w').write(open('prep.txt').read() + str(k));
       json.dump(dict(k=k), open(f'm{k}.json','w'))"
     deps: [prep.txt, fail.txt]
