@@ -118,7 +118,6 @@ def test_slurm_engine_runs_items_through_submitit(tmp_path: Path) -> None:
 
 # --- the real thing: the smoke pipeline in temporary copies ---------------------------------
 
-import shutil  # noqa: E402
 import subprocess  # noqa: E402
 
 import yaml  # noqa: E402
@@ -138,6 +137,15 @@ def _artifact_hashes(repo: Path) -> dict[str, str]:
     return out
 
 
+def _smoke_params(repo: Path, tasks: list[str]) -> None:
+    """The smoke profile for fewer tasks: what is parallel here does not depend on which tasks
+    run, and every task runs through the whole pipeline in tests/test_e2e.py (keeps CI short)."""
+    text = (repo / "profiles" / "smoke.yaml").read_text()
+    new = re.sub(r"(?m)^tasks: \[.*\]$", f"tasks: [{', '.join(tasks)}]", text)
+    assert new != text
+    (repo / "params.yaml").write_text(new)
+
+
 def _n_matrix(repo: Path) -> int:
     """sweep + evaluate items: task x Omega x seed, twice."""
     p = yaml.safe_load((repo / "params.yaml").read_text())
@@ -148,7 +156,7 @@ def _n_matrix(repo: Path) -> int:
 def sequential(tmp_path_factory) -> Path:
     repo = tmp_path_factory.mktemp("seq")
     _copy_repo(repo)
-    shutil.copy(repo / "profiles" / "smoke.yaml", repo / "params.yaml")
+    _smoke_params(repo, ["lunar", "social_nav"])
     _sh(["git", "init", "-q"], repo)
     _sh(["dvc", "repro"], repo)
     return repo
@@ -162,12 +170,12 @@ def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, eng
     repo = tmp_path / "par"
     repo.mkdir()
     _copy_repo(repo)
-    shutil.copy(repo / "profiles" / "smoke.yaml", repo / "params.yaml")
+    _smoke_params(repo, ["lunar", "social_nav"])
     _sh(["git", "init", "-q"], repo)
     out = _sh(["prefpipe", "repro", "--jobs", "2", "--engine", engine], repo)
     n = _n_matrix(repo)
     m = re.search(rf"{n} of {n} matrix items and (\d+) upstream stage items to run, 2 at", out)
-    assert m and int(m[1]) >= 12, out[-2000:]  # three tasks' baselines, rollouts, ... side by side
+    assert m and int(m[1]) == 10, out[-2000:]  # two tasks' baselines, rollouts, ... side by side
     done = n + int(m[1])
     assert f"{done} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
     seq, par = _artifact_hashes(sequential), _artifact_hashes(repo)
@@ -303,7 +311,7 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     remote.mkdir()
     drv.mkdir()
     _copy_repo(drv)
-    shutil.copy(drv / "profiles" / "smoke.yaml", drv / "params.yaml")
+    _smoke_params(drv, ["lunar"])
     _git(["init", "-q", "--bare", str(origin)], tmp_path)
     _git(["init", "-q"], drv)
     _git(["add", "-A"], drv)
@@ -317,7 +325,11 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     n = _n_matrix(drv)
     assert f"{n} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
     assert f"{n} restored from the run-cache, 0 ran again here" in out
-    assert _artifact_hashes(drv) == _artifact_hashes(sequential)
+    got, want = _artifact_hashes(drv), _artifact_hashes(sequential)  # sequential: lunar too
+    assert {
+        k for k in want if k.startswith(("data/sweep/lunar/", "data/baseline/lunar"))
+    } <= got.keys()
+    assert got == {k: want[k] for k in got}
     assert not list((tmp_path / "prefpipe-work").iterdir())  # clones removed after success
     status = _sh(["dvc", "status"], drv)
     assert "up to date" in status, status
@@ -329,5 +341,5 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     again = _sh(["dvc", "repro", "--pull", *items], other)
     assert "Running stage" not in again, again[-3000:]
     got, want = _artifact_hashes(other), _artifact_hashes(sequential)
-    assert {k for k in want if k.startswith("data/sweep/")} <= got.keys()
+    assert {k for k in want if k.startswith("data/sweep/lunar/")} <= got.keys()
     assert got == {k: want[k] for k in got}  # the items and what they need; not the clips
