@@ -20,7 +20,8 @@ $(VENV)/.installed: pyproject.toml
 
 # `make repro PROFILE=paper` first copies profiles/paper.yaml over params.yaml.
 repro: venv
-	@$(MAKE) --no-print-directory system-deps APT_PACKAGES="$(RENDER_PACKAGES)"
+	@$(MAKE) --no-print-directory system-deps APT_PACKAGES="$(RENDER_PACKAGES)" || \
+	  echo "warning: could not install $(RENDER_PACKAGES): Hopper's query clips need them"
 	@if [ -n "$(PROFILE)" ]; then cp profiles/$(PROFILE).yaml params.yaml; fi
 	dvc repro
 	@echo "Report: reports/index.html"
