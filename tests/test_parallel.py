@@ -72,6 +72,21 @@ def test_a_failed_item_skips_its_dependents_only(tmp_path: Path) -> None:
     assert lines[-1].startswith("[6/6]")
 
 
+class LosingRunner(FakeRunner):
+    """An engine that loses one item (a Ray task that died after its retry, a killed job)."""
+
+    def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int:
+        if item == "sweep@b":
+            raise RuntimeError("worker node died")
+        return super().run(item, cmd, cwd, log)
+
+
+def test_an_item_the_engine_loses_fails_alone(tmp_path: Path) -> None:
+    out = run_items(ITEMS, LosingRunner(), jobs=2, cwd=tmp_path, say=lambda m: None)
+    assert set(out.failed) == {"sweep@b"} and "worker node died" in out.failed["sweep@b"]
+    assert out.skipped == ["evaluate@b"] and len(out.done) == 4
+
+
 def test_missing_engine_is_one_clear_message(monkeypatch) -> None:
     import builtins
 
