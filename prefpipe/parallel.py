@@ -569,9 +569,7 @@ def isolated_setup(root: Path, p: Plan, git_url: str | None, workdir: str | None
             raise IsolatedModeError(
                 "no default DVC remote: dvc remote add -d NAME URL (workers pull and push there)"
             )
-        url = str(conf["remote"][name]["url"])
-    if "://" not in url and not os.path.isabs(url):  # relative to .dvc/, where configs live
-        url = str((root / ".dvc" / url).resolve())
+        url = str(conf["remote"][name]["url"])  # dvc resolves a relative path already
     return Isolated(git_url, rev, name, url, workdir)
 
 
