@@ -6,6 +6,8 @@ VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 export PATH := $(BIN):$(PATH)
 PROFILE ?=
+# The one torch pin lives in pyproject.toml; it is installed first, alone, from the CPU build.
+TORCH := $(shell sed -n 's/^ *"\(torch==[0-9.]*\)".*/\1/p' pyproject.toml)
 
 .PHONY: venv repro test lint bench clean-venv system-deps
 
@@ -14,17 +16,25 @@ venv: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet $(TORCH)
 	$(BIN)/pip install --quiet -e ".[dev]"
 	touch $@
 
-# `make repro PROFILE=paper` first copies profiles/paper.yaml over params.yaml.
+# `make repro` runs params.yaml (the default profile) in the workspace. `make repro PROFILE=paper`
+# runs profiles/paper.yaml (an overlay on params.yaml) as the DVC experiment "paper" in a temporary
+# workspace: no tracked file changes; `dvc exp show` compares the profiles' params and metrics.
 repro: venv
 	@$(MAKE) --no-print-directory system-deps APT_PACKAGES="$(RENDER_PACKAGES)" || \
 	  echo "warning: could not install $(RENDER_PACKAGES): Hopper's query clips need them"
-	@if [ -n "$(PROFILE)" ]; then cp profiles/$(PROFILE).yaml params.yaml; fi
+	@$(MAKE) --no-print-directory dvc-plots || \
+	  echo "warning: no npm: dvc plots show will say Vega is missing (make dvc-plots)"
+ifeq ($(PROFILE),)
 	dvc repro
 	@echo "Report: reports/index.html"
+else
+	python -m prefpipe.profiles $(PROFILE)
+	@echo "Experiment $(PROFILE): dvc exp show; its outputs: dvc exp apply $(PROFILE)"
+endif
 
 # Debian packages: headless Chromium for the labelling-page test, Mesa's EGL and OpenGL for
 # MuJoCo's offscreen rendering (Hopper's query clips).
@@ -54,3 +64,14 @@ bench: venv
 
 clean-venv:
 	rm -rf $(VENV)
+
+# Vega, Vega-Lite and vega-embed for `dvc plots show` offline: dvc_plots/template.html (DVC's
+# plots.html_template) loads them from dvc_plots/node_modules, versions pinned in
+# dvc_plots/package-lock.json. Without them the plots page says what to run.
+.PHONY: dvc-plots
+dvc-plots: dvc_plots/node_modules/.package-lock.json
+
+dvc_plots/node_modules/.package-lock.json: dvc_plots/package.json dvc_plots/package-lock.json
+	@command -v npm >/dev/null || { echo "npm not found: install Node.js and npm"; exit 1; }
+	npm ci --prefix dvc_plots --no-audit --no-fund --ignore-scripts
+	touch $@

@@ -1,124 +1,181 @@
 # prefpipe pipeline. Every path lives here and reaches a stage as an option.
-# Matrix items are named <task>/wH<Omega_H>_s<seed> in artifact paths (prefpipe.report.item_name).
+# One name per item, the one DVC gives it: upstream items are <task>-<seed> (train_baseline@lunar-0),
+# sweep and evaluate items <task>-<Omega_H>-<seed> (sweep@lunar-0.25-0); their paths use the same
+# name. Each stage's deps list exactly the code its command imports (tests/test_dvc_deps.py).
 stages:
   train_baseline:
-    foreach: ${tasks}
-    do:
-      cmd: >-
-        prefpipe train-baseline --params params.yaml --task ${item}
-        --out data/baseline/${item} --curve reports/plots/train_baseline/${item}.tsv
-        --metrics reports/metrics/train_baseline/${item}.json
-      deps:
-        - stages/train_baseline.py
-        - prefpipe/pipeline.py
-        - prefpipe/config.py
-        - prefpipe/data.py
-        - prefpipe/io.py
-        - prefpipe/training.py
-        - prefpipe/wrappers.py
-        - prefpipe/reward_model.py
-        - prefpipe/oracle.py
-        - prefpipe/tasks
-        - prefpipe/envs
-      params:
-        - baseline
-        - reward_model
-        - task.${item}.ppo
-        - task.${item}.baseline_steps
-        - task.${item}.segment_length
-        - task.${item}.preference_weight
-        - task.${item}.env_kwargs
-      outs:
-        - data/baseline/${item}
-      metrics:
-        - reports/metrics/train_baseline/${item}.json:
-            cache: false
-      plots:
-        - reports/plots/train_baseline/${item}.tsv:
-            cache: false
-            x: step
-            y: env_return
+    matrix:
+      task: ${tasks}
+      seed: ${seeds}
+    cmd: >-
+      prefpipe train-baseline --params params.yaml --task ${item.task} --seed ${item.seed}
+      --out data/baseline/${item.task}-${item.seed}
+      --curve reports/plots/train_baseline/${item.task}-${item.seed}.tsv
+      --metrics reports/metrics/train_baseline/${item.task}-${item.seed}.json
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/baseline.py
+      - prefpipe/pipeline/curves.py
+      - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/oracles.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/train_baseline.py
+    params:
+      - baseline
+      - reward_model
+      - task.${item.task}.ppo
+      - task.${item.task}.baseline_reward
+      - task.${item.task}.baseline_steps
+      - task.${item.task}.segment_length
+      - task.${item.task}.preference_weight
+      - task.${item.task}.env_kwargs
+    outs:
+      - data/baseline/${item.task}-${item.seed}
+      - reports/metrics/train_baseline/${item.task}-${item.seed}.json:
+          cache: false
+    plots:
+      - reports/plots/train_baseline/${item.task}-${item.seed}.tsv:
+          cache: false
+          title: "pi_beta training: env return per episode"
+          x: step
+          y: env_return
+          x_label: environment steps
+          y_label: episode return (env reward)
 
   sample_rollouts:
-    foreach: ${tasks}
-    do:
-      cmd: >-
-        prefpipe sample-rollouts --params params.yaml --task ${item}
-        --baseline data/baseline/${item} --out data/rollouts/${item}.npz
-        --metrics reports/metrics/sample_rollouts/${item}.json
-      deps:
-        - stages/sample_rollouts.py
-        - prefpipe/pipeline.py
-        - prefpipe/config.py
-        - prefpipe/data.py
-        - prefpipe/io.py
-        - prefpipe/training.py
-        - prefpipe/wrappers.py
-        - prefpipe/tasks
-        - prefpipe/envs
-        - data/baseline/${item}
-      params:
-        - rollouts
-        - task.${item}.ppo
-        - task.${item}.preference_weight
-        - task.${item}.env_kwargs
-      outs:
-        - data/rollouts/${item}.npz
-      metrics:
-        - reports/metrics/sample_rollouts/${item}.json:
-            cache: false
+    matrix:
+      task: ${tasks}
+      seed: ${seeds}
+    cmd: >-
+      prefpipe sample-rollouts --params params.yaml --task ${item.task}
+      --baseline data/baseline/${item.task}-${item.seed}
+      --out data/rollouts/${item.task}-${item.seed}.npz
+      --metrics reports/metrics/sample_rollouts/${item.task}-${item.seed}.json
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/rollouts.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/sample_rollouts.py
+      - data/baseline/${item.task}-${item.seed}
+    params:
+      - rollouts
+      - task.${item.task}.ppo
+      - task.${item.task}.preference_weight
+      - task.${item.task}.env_kwargs
+    outs:
+      - data/rollouts/${item.task}-${item.seed}.npz
+      - reports/metrics/sample_rollouts/${item.task}-${item.seed}.json:
+          cache: false
 
   make_queries:
-    foreach: ${tasks}
-    do:
-      cmd: >-
-        prefpipe make-queries --params params.yaml --task ${item}
-        --rollouts data/rollouts/${item}.npz --out data/queries/${item}.parquet
-        --metrics reports/metrics/make_queries/${item}.json
-      deps:
-        - stages/make_queries.py
-        - prefpipe/pipeline.py
-        - prefpipe/config.py
-        - prefpipe/data.py
-        - prefpipe/io.py
-        - data/rollouts/${item}.npz
-      params:
-        - queries
-        - task.${item}.segment_length
-      outs:
-        - data/queries/${item}.parquet
-      metrics:
-        - reports/metrics/make_queries/${item}.json:
-            cache: false
+    matrix:
+      task: ${tasks}
+      seed: ${seeds}
+    cmd: >-
+      prefpipe make-queries --params params.yaml --task ${item.task} --seed ${item.seed}
+      --rollouts data/rollouts/${item.task}-${item.seed}.npz
+      --out data/queries/${item.task}-${item.seed}.parquet
+      --metrics reports/metrics/make_queries/${item.task}-${item.seed}.json
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/io.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/queries.py
+      - prefpipe/registration.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/validation.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/make_queries.py
+      - data/rollouts/${item.task}-${item.seed}.npz
+    params:
+      - queries
+      - task.${item.task}.segment_length
+    outs:
+      - data/queries/${item.task}-${item.seed}.parquet
+      - reports/metrics/make_queries/${item.task}-${item.seed}.json:
+          cache: false
 
+  # The human study: people label the queries of one seed's rollouts (human.seed).
   render_queries:
     foreach: ${tasks}
     do:
       cmd: >-
         prefpipe render-queries --params params.yaml --task ${item}
-        --rollouts data/rollouts/${item}.npz --queries data/queries/${item}.parquet
+        --rollouts data/rollouts/${item}-${human.seed}.npz
+        --queries data/queries/${item}-${human.seed}.parquet
         --out data/clips/${item} --metrics reports/metrics/render_queries/${item}.json
       deps:
-        - stages/render_queries.py
-        - prefpipe/pipeline.py
+        - prefpipe/__init__.py
+        - prefpipe/clips.py
         - prefpipe/config.py
         - prefpipe/data.py
-        - prefpipe/io.py
-        - prefpipe/clips.py
-        - prefpipe/hits.py
-        - prefpipe/tasks
         - prefpipe/envs
-        - data/rollouts/${item}.npz
-        - data/queries/${item}.parquet
+        - prefpipe/human/__init__.py
+        - prefpipe/human/answers.py
+        - prefpipe/human/hits.py
+        - prefpipe/io.py
+        - prefpipe/pipeline/__init__.py
+        - prefpipe/pipeline/queries.py
+        - prefpipe/pipeline/render.py
+        - prefpipe/registration.py
+        - prefpipe/shapes.py
+        - prefpipe/tasks
+        - prefpipe/validation.py
+        - stages/__init__.py
+        - stages/common.py
+        - stages/render_queries.py
+        - data/rollouts/${item}-${human.seed}.npz
+        - data/queries/${item}-${human.seed}.parquet
       params:
         - human.render_rounds
+        - human.seed
         - rollouts.seed
         - task.${item}.segment_length
         - task.${item}.clip_fps
         - task.${item}.env_kwargs
       outs:
         - data/clips/${item}
-      metrics:
         - reports/metrics/render_queries/${item}.json:
             cache: false
 
@@ -127,103 +184,177 @@ stages:
     do:
       cmd: >-
         prefpipe export-hits --params params.yaml --task ${item}
-        --queries data/queries/${item}.parquet --out data/hits/${item}
+        --queries data/queries/${item}-${human.seed}.parquet --out data/hits/${item}
         --metrics reports/metrics/export_hits/${item}.json
       deps:
-        - stages/render_queries.py
-        - prefpipe/pipeline.py
+        - prefpipe/__init__.py
         - prefpipe/config.py
+        - prefpipe/data.py
+        - prefpipe/envs
+        - prefpipe/human/__init__.py
+        - prefpipe/human/answers.py
+        - prefpipe/human/hits.py
         - prefpipe/io.py
-        - prefpipe/hits.py
-        - data/queries/${item}.parquet
+        - prefpipe/pipeline/__init__.py
+        - prefpipe/pipeline/hits.py
+        - prefpipe/pipeline/queries.py
+        - prefpipe/registration.py
+        - prefpipe/shapes.py
+        - prefpipe/tasks
+        - prefpipe/validation.py
+        - stages/__init__.py
+        - stages/common.py
+        - stages/export_hits.py
+        - prefpipe/human/templates/hit.html
+        - data/queries/${item}-${human.seed}.parquet
       params:
         - human.render_rounds
+        - human.seed
         - human.base_url
         - human.instructions
       outs:
         - data/hits/${item}
-      metrics:
         - reports/metrics/export_hits/${item}.json:
             cache: false
 
   label:
-    foreach: ${tasks}
-    do:
-      cmd: >-
-        prefpipe label make --params params.yaml --task ${item}
-        --rollouts data/rollouts/${item}.npz --queries data/queries/${item}.parquet
-        --human data/human/${item} --out data/labels/${item}
-        --metrics reports/metrics/label/${item}.json
-      deps:
-        - stages/label.py
-        - prefpipe/pipeline.py
-        - prefpipe/config.py
-        - prefpipe/data.py
-        - prefpipe/io.py
-        - prefpipe/oracle.py
-        - prefpipe/mturk.py
-        - prefpipe/tasks
-        - data/rollouts/${item}.npz
-        - data/queries/${item}.parquet
-        - data/human/${item}
-      params:
-        - label
-        - human.aggregate
-        - task.${item}.preference_weight
-        - task.${item}.tie_threshold
-        - task.${item}.segment_length
-      outs:
-        - data/labels/${item}
-      metrics:
-        - reports/metrics/label/${item}.json:
-            cache: false
+    matrix:
+      task: ${tasks}
+      seed: ${seeds}
+    cmd: >-
+      prefpipe label make --params params.yaml --task ${item.task} --seed ${item.seed}
+      --rollouts data/rollouts/${item.task}-${item.seed}.npz
+      --queries data/queries/${item.task}-${item.seed}.parquet
+      --human data/human/${item.task} --out data/labels/${item.task}-${item.seed}
+      --labels-file labels.parquet
+      --metrics reports/metrics/label/${item.task}-${item.seed}.json
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/human/assignments.py
+      - prefpipe/human/batch.py
+      - prefpipe/human/mturk.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/items.py
+      - prefpipe/pipeline/labels.py
+      - prefpipe/pipeline/oracles.py
+      - prefpipe/pipeline/queries.py
+      - prefpipe/registration.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/validation.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/label.py
+      - data/rollouts/${item.task}-${item.seed}.npz
+      - data/queries/${item.task}-${item.seed}.parquet
+      - data/human/${item.task}
+    params:
+      - label
+      - human.aggregate
+      - human.seed
+      - task.${item.task}.label_source
+      - task.${item.task}.preference_weight
+      - task.${item.task}.tie_threshold
+      - task.${item.task}.segment_length
+    outs:
+      - data/labels/${item.task}-${item.seed}
+      - reports/metrics/label/${item.task}-${item.seed}.json:
+          cache: false
 
   ztest:
     foreach: ${tasks}
     do:
       cmd: >-
-        prefpipe ztest --params params.yaml --task ${item} --labels data/labels/${item}
+        prefpipe ztest --params params.yaml --task ${item}
+        --labels data/labels/${item}-${human.seed}
         --metrics reports/metrics/ztest/${item}.json
       deps:
-        - stages/ztest.py
-        - prefpipe/pipeline.py
+        - prefpipe/__init__.py
         - prefpipe/config.py
         - prefpipe/data.py
-        - prefpipe/agreement.py
-        - data/labels/${item}
+        - prefpipe/envs
+        - prefpipe/human/__init__.py
+        - prefpipe/human/agreement.py
+        - prefpipe/human/answers.py
+        - prefpipe/io.py
+        - prefpipe/pipeline/__init__.py
+        - prefpipe/pipeline/ztest.py
+        - prefpipe/registration.py
+        - prefpipe/shapes.py
+        - prefpipe/tasks
+        - prefpipe/validation.py
+        - stages/__init__.py
+        - stages/common.py
+        - stages/ztest.py
+        - data/labels/${item}-${human.seed}
       params:
         - label.error_rate
-      metrics:
+        - human.seed
+      outs:
         - reports/metrics/ztest/${item}.json:
             cache: false
 
   fit_reward:
-    foreach: ${tasks}
-    do:
-      cmd: >-
-        prefpipe fit-reward --params params.yaml --task ${item}
-        --rollouts data/rollouts/${item}.npz --queries data/queries/${item}.parquet
-        --labels data/labels/${item}/labels.parquet --out data/reward/${item}/reward_human.pt
-        --metrics reports/metrics/fit_reward/${item}.json
-      deps:
-        - stages/fit_reward.py
-        - prefpipe/pipeline.py
-        - prefpipe/config.py
-        - prefpipe/data.py
-        - prefpipe/io.py
-        - prefpipe/reward_model.py
-        - prefpipe/wrappers.py
-        - data/rollouts/${item}.npz
-        - data/queries/${item}.parquet
-        - data/labels/${item}
-      params:
-        - reward_model
-        - task.${item}.segment_length
-      outs:
-        - data/reward/${item}/reward_human.pt
-      metrics:
-        - reports/metrics/fit_reward/${item}.json:
-            cache: false
+    matrix:
+      task: ${tasks}
+      seed: ${seeds}
+    cmd: >-
+      prefpipe fit-reward --params params.yaml --task ${item.task} --seed ${item.seed}
+      --rollouts data/rollouts/${item.task}-${item.seed}.npz
+      --queries data/queries/${item.task}-${item.seed}.parquet
+      --labels data/labels/${item.task}-${item.seed}/labels.parquet
+      --baseline data/baseline/${item.task}-${item.seed}
+      --out data/reward/${item.task}-${item.seed}.pt
+      --metrics reports/metrics/fit_reward/${item.task}-${item.seed}.json
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/audit.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/queries.py
+      - prefpipe/pipeline/reward.py
+      - prefpipe/pipeline/rollouts.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/fit_reward.py
+      - data/baseline/${item.task}-${item.seed}
+      - data/rollouts/${item.task}-${item.seed}.npz
+      - data/queries/${item.task}-${item.seed}.parquet
+      - data/labels/${item.task}-${item.seed}
+    params:
+      - reward_model
+      - audit
+      - task.${item.task}.ppo
+      - task.${item.task}.segment_length
+      - task.${item.task}.preference_weight
+      - task.${item.task}.env_kwargs
+    outs:
+      - data/reward/${item.task}-${item.seed}.pt
+      - reports/metrics/fit_reward/${item.task}-${item.seed}.json:
+          cache: false
 
   sweep:
     matrix:
@@ -232,50 +363,130 @@ stages:
       seed: ${seeds}
     cmd: >-
       prefpipe sweep --params params.yaml --task ${item.task}
-      --omega-beta ${item.omega.beta} --omega-human ${item.omega.human} --seed ${item.seed}
-      --baseline data/baseline/${item.task} --reward data/reward/${item.task}/reward_human.pt
-      --rollouts data/rollouts/${item.task}.npz --queries data/queries/${item.task}.parquet
-      --labels data/labels/${item.task}/labels.parquet
-      --out data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
-      --curve reports/plots/sweep/${item.task}/wH${item.omega.human}_s${item.seed}.tsv
-      --metrics reports/metrics/sweep/${item.task}/wH${item.omega.human}_s${item.seed}.json
+      --omega-human ${item.omega} --seed ${item.seed}
+      --baseline data/baseline/${item.task}-${item.seed}
+      --reward data/reward/${item.task}-${item.seed}.pt
+      --rollouts data/rollouts/${item.task}-${item.seed}.npz
+      --queries data/queries/${item.task}-${item.seed}.parquet
+      --labels data/labels/${item.task}-${item.seed}/labels.parquet
+      --out data/sweep/${item.task}-${item.omega}-${item.seed}
+      --curve reports/plots/sweep/${item.task}-${item.omega}-${item.seed}.tsv
+      --metrics reports/metrics/sweep/${item.task}-${item.omega}-${item.seed}.json
     deps:
-      - stages/sweep.py
-      - prefpipe/pipeline.py
+      - prefpipe/__init__.py
       - prefpipe/config.py
       - prefpipe/data.py
-      - prefpipe/io.py
-      - prefpipe/training.py
-      - prefpipe/wrappers.py
-      - prefpipe/reward_model.py
-      - prefpipe/oracle.py
-      - prefpipe/tasks
       - prefpipe/envs
-      - data/baseline/${item.task}
-      - data/reward/${item.task}/reward_human.pt
-      - data/rollouts/${item.task}.npz
-      - data/queries/${item.task}.parquet
-      - data/labels/${item.task}
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/curves.py
+      - prefpipe/pipeline/items.py
+      - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/oracles.py
+      - prefpipe/pipeline/queries.py
+      - prefpipe/pipeline/sweep.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/sweep.py
+      - data/baseline/${item.task}-${item.seed}
+      - data/reward/${item.task}-${item.seed}.pt
+      - data/rollouts/${item.task}-${item.seed}.npz
+      - data/queries/${item.task}-${item.seed}.parquet
+      - data/labels/${item.task}-${item.seed}
     params:
       - sweep
       - label
       - reward_model
       - task.${item.task}.ppo
+      - task.${item.task}.label_source
       - task.${item.task}.sweep_steps
       - task.${item.task}.segment_length
       - task.${item.task}.preference_weight
       - task.${item.task}.tie_threshold
       - task.${item.task}.env_kwargs
     outs:
-      - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
-    metrics:
-      - reports/metrics/sweep/${item.task}/wH${item.omega.human}_s${item.seed}.json:
+      - data/sweep/${item.task}-${item.omega}-${item.seed}
+      - reports/metrics/sweep/${item.task}-${item.omega}-${item.seed}.json:
           cache: false
     plots:
-      - reports/plots/sweep/${item.task}/wH${item.omega.human}_s${item.seed}.tsv:
+      - reports/plots/sweep/${item.task}-${item.omega}-${item.seed}.tsv:
           cache: false
+          title: "Omega policy training: env return per episode"
           x: step
           y: env_return
+          x_label: environment steps
+          y_label: episode return (env reward)
+
+  # pi_beta itself, evaluated exactly like the Omega policies: Table I's baseline column.
+  evaluate_baseline:
+    matrix:
+      task: ${tasks}
+      seed: ${seeds}
+    cmd: >-
+      prefpipe evaluate --params params.yaml --task ${item.task} --seed ${item.seed}
+      --policy data/baseline/${item.task}-${item.seed}
+      --baseline data/baseline/${item.task}-${item.seed}
+      --reward data/reward/${item.task}-${item.seed}.pt
+      --metrics reports/metrics/evaluate_baseline/${item.task}-${item.seed}.json
+      --recording reports/recordings/baseline/${item.task}-${item.seed}.rrd
+      --filmstrip reports/media/evaluate_baseline/${item.task}-${item.seed}.png
+      --clip reports/media/evaluate_baseline/${item.task}-${item.seed}.mp4
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/clips.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/filmstrip.py
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/human/hits.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/evaluate.py
+      - prefpipe/pipeline/items.py
+      - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/rollouts.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/recording.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/evaluate.py
+      - data/baseline/${item.task}-${item.seed}
+      - data/reward/${item.task}-${item.seed}.pt
+    params:
+      - evaluate
+      - task.${item.task}.ppo
+      - task.${item.task}.preference_weight
+      - task.${item.task}.env_kwargs
+      - task.${item.task}.filmstrip_every
+    outs:
+      - reports/recordings/baseline/${item.task}-${item.seed}.rrd
+      - reports/media/evaluate_baseline/${item.task}-${item.seed}.png
+      - reports/media/evaluate_baseline/${item.task}-${item.seed}.mp4
+      - reports/metrics/evaluate_baseline/${item.task}-${item.seed}.json:
+          cache: false
 
   evaluate:
     matrix:
@@ -284,46 +495,86 @@ stages:
       seed: ${seeds}
     cmd: >-
       prefpipe evaluate --params params.yaml --task ${item.task}
-      --omega-beta ${item.omega.beta} --omega-human ${item.omega.human} --seed ${item.seed}
-      --policy data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
-      --baseline data/baseline/${item.task} --reward data/reward/${item.task}/reward_human.pt
-      --metrics reports/metrics/evaluate/${item.task}/wH${item.omega.human}_s${item.seed}.json
-      --recording reports/recordings/${item.task}/wH${item.omega.human}_s${item.seed}.rrd
+      --omega-human ${item.omega} --seed ${item.seed}
+      --policy data/sweep/${item.task}-${item.omega}-${item.seed}
+      --baseline data/baseline/${item.task}-${item.seed}
+      --reward data/reward/${item.task}-${item.seed}.pt
+      --metrics reports/metrics/evaluate/${item.task}-${item.omega}-${item.seed}.json
+      --recording reports/recordings/${item.task}-${item.omega}-${item.seed}.rrd
+      --filmstrip reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.png
+      --clip reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.mp4
     deps:
-      - stages/evaluate.py
-      - prefpipe/pipeline.py
+      - prefpipe/__init__.py
+      - prefpipe/clips.py
       - prefpipe/config.py
       - prefpipe/data.py
-      - prefpipe/io.py
-      - prefpipe/training.py
-      - prefpipe/wrappers.py
-      - prefpipe/reward_model.py
-      - prefpipe/recording.py
-      - prefpipe/tasks
       - prefpipe/envs
-      - data/sweep/${item.task}/wH${item.omega.human}_s${item.seed}
-      - data/baseline/${item.task}
-      - data/reward/${item.task}/reward_human.pt
+      - prefpipe/filmstrip.py
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/human/hits.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/evaluate.py
+      - prefpipe/pipeline/items.py
+      - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/rollouts.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/recording.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/evaluate.py
+      - data/sweep/${item.task}-${item.omega}-${item.seed}
+      - data/baseline/${item.task}-${item.seed}
+      - data/reward/${item.task}-${item.seed}.pt
     params:
       - evaluate
       - task.${item.task}.ppo
       - task.${item.task}.preference_weight
       - task.${item.task}.env_kwargs
+      - task.${item.task}.filmstrip_every
     outs:
-      - reports/recordings/${item.task}/wH${item.omega.human}_s${item.seed}.rrd
-    metrics:
-      - reports/metrics/evaluate/${item.task}/wH${item.omega.human}_s${item.seed}.json:
+      - reports/recordings/${item.task}-${item.omega}-${item.seed}.rrd
+      - reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.png
+      - reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.mp4
+      - reports/metrics/evaluate/${item.task}-${item.omega}-${item.seed}.json:
           cache: false
 
   report:
     cmd: >-
       prefpipe report --params params.yaml --out reports/index.html
-      --metrics reports/metrics/report.json
+      --metrics reports/metrics/report.json --checks reports/metrics/checks.json
+      --summary-pattern "reports/metrics/summary/{task}.json"
       --metrics-pattern "reports/metrics/{stage}/{item}.json"
       --curve-pattern "reports/plots/{stage}/{item}.tsv"
+      --filmstrip-pattern "reports/media/{stage}/{item}.png"
+      --clip-pattern "reports/media/{stage}/{item}.mp4"
     deps:
+      - prefpipe/__init__.py
+      - prefpipe/checks.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/io.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/items.py
+      - prefpipe/registration.py
+      - prefpipe/report
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/validation.py
+      - stages/__init__.py
+      - stages/common.py
       - stages/report.py
-      - prefpipe/report.py
       - prefpipe/templates
       - reports/metrics/train_baseline
       - reports/metrics/sample_rollouts
@@ -334,18 +585,25 @@ stages:
       - reports/metrics/ztest
       - reports/metrics/fit_reward
       - reports/metrics/sweep
+      - reports/metrics/evaluate_baseline
       - reports/metrics/evaluate
       - reports/plots
+      - reports/media
     params:
       - profile
       - tasks
       - omegas
       - seeds
-      - label
-      - baseline.reward
+      - task
+      - human.seed
     outs:
       - reports/index.html:
           cache: false
-    metrics:
+      - reports/metrics/checks.json:
+          cache: false
       - reports/metrics/report.json:
+          cache: false
+    metrics:
+      # What `dvc metrics show` / `dvc metrics diff` / `dvc exp show` list: a few numbers a task.
+      - reports/metrics/summary:
           cache: false

@@ -1,14 +1,10 @@
 # Default profile: what `make repro` runs. LunarLander and social navigation; see README for its cost.
-# Every key the stages declare in dvc.yaml must be present (DVC tracks them).
+# Every key is required (no defaults in prefpipe/config.py). profiles/<name>.yaml hold only the keys
+# in which other profiles differ from this file: `make repro PROFILE=<name>` (see README).
 profile: default
-tasks: [lunar, social_nav]    # add hopper: its settings are below; its cost in this profile is not measured yet
-seeds: [0]
-omegas:                      # (Omega_beta, Omega_H); each pair must sum to 1
-  - {beta: 1.0, human: 0.0}
-  - {beta: 0.75, human: 0.25}
-  - {beta: 0.5, human: 0.5}
-  - {beta: 0.25, human: 0.75}
-  - {beta: 0.0, human: 1.0}
+tasks: [lunar, social_nav, hopper]
+seeds: [0]                   # run seeds: each its own pi_beta, queries, labels and reward fits
+omegas: [0.0, 0.25, 0.5, 0.75, 1.0]   # Omega_H of each sweep policy; Omega_beta = 1 - Omega_H
 task:
   lunar:
     # RL-Zoo's LunarLanderContinuous PPO settings; actor and critic 128-128 (paper Sec. V-A).
@@ -22,6 +18,9 @@ task:
     preference_weight: 2.0   # R_H = R_beta + 2.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
     env_kwargs: {}
+    baseline_reward: env     # env | estimated (see baseline below)
+    label_source: oracle     # oracle | human (answers in data/human/<task>/)
+    filmstrip_every: 40      # the report's filmstrips show every 40th step (0.8 s)
   social_nav:
     # SB3's default PPO settings, 4 envs; actor and critic 128-128 (paper Sec. V-A).
     ppo: {n_envs: 4, n_steps: 2048, batch_size: 64, n_epochs: 10, learning_rate: 3.0e-4,
@@ -34,6 +33,9 @@ task:
     preference_weight: 1.0   # R_H = R_beta + 1.0 * sfm_intensity per step
     tie_threshold: 0.1
     env_kwargs: {}
+    baseline_reward: env
+    label_source: oracle
+    filmstrip_every: 20      # 2 s
   hopper:
     # 16 envs, 256 steps each, batch 512, 5 epochs, VecNormalize on observations: about 3,700
     # steps/s on one core here (return 1,424 at 800k steps, still rising); 128-128 as the paper.
@@ -47,11 +49,13 @@ task:
     preference_weight: 5.0   # R_H = R_beta + 5.0 * height above 1.25 m (capped at 0.5 m)
     tie_threshold: 1.0
     env_kwargs: {}
+    baseline_reward: env
+    label_source: oracle
+    filmstrip_every: 50      # 0.4 s
 baseline:
-  # env: PPO on the env reward; R^_beta fitted on the side from a 0%-error oracle (fast).
-  # estimated: PPO on R^_beta learned online (the paper's choice; see profiles/paper.yaml).
-  reward: env
-  seed: 0
+  # task.<name>.baseline_reward: env: PPO on the env reward, R^_beta fitted on the side from a
+  # 0%-error oracle (fast). estimated: PPO on R^_beta learned online (the paper's choice for
+  # lunar and hopper; see profiles/paper.yaml).
   initial_queries: 200
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000}
 reward_model:
@@ -67,7 +71,7 @@ reward_model:
   seed: 0
 rollouts: {episodes: 60, seed: 1000, deterministic: true}
 queries: {n_queries: 300, rounds: 3, seed: 0}
-label: {source: oracle, error_rate: 0.1, seed: 0}
+label: {error_rate: 0.1, seed: 0}   # the synthetic oracle's noise; who labels: label_source
 sweep:
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400}
 human:
@@ -78,4 +82,6 @@ human:
     Watch both clips. Which robot behaves the way you prefer? Choose left or right; choose
     can't tell if they seem equally good, and not comparable if the two clips show situations
     too different to compare.
-evaluate: {episodes: 20, seed: 10000, deterministic: true, record_episodes: 2}
+  seed: 0                    # the run seed whose queries people label (one of seeds)
+evaluate: {episodes: 20, seed: 10000, deterministic: true}   # every episode is recorded (Rerun)
+audit: {episodes: 5, seed: 20000}   # held-out episodes per policy for the learned-reward audit

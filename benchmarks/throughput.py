@@ -1,66 +1,98 @@
-"""PPO steps/s on LunarLander: learned-reward wrapper (ensemble of 3) vs plain SB3 on env reward.
+"""PPO steps/s: learned-reward relabelling (the ensemble) vs plain SB3 PPO on the env reward.
 
-Same PPO settings (the default profile's), same process, one torch thread, alternating runs so
-that machine noise hits both. Prints each run and the ratio (target >= 0.95).
+Same task settings (params.yaml's), same process, one torch thread, runs alternating so that
+machine noise hits every variant alike. Variants: ``plain`` (SB3 PPO, env reward, VecNormalize
+if the task uses it), ``learned`` (RelabelingPPO with the reward ensemble, float32) and, with
+``--bfloat16``, ``learned-bf16`` (the ensemble's forward pass under bfloat16 autocast). Prints
+each run and each variant's median ratio to ``plain`` (target >= 0.95).
 
-    python benchmarks/throughput.py [--steps 65536] [--repeats 2]
+    python benchmarks/throughput.py [--task lunar|hopper] [--bfloat16] [--steps 65536]
+        [--repeats 2] [--params params.yaml]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 
 import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from prefpipe.config import load_params
+from prefpipe.config import TaskConfig, load_params
 from prefpipe.data import reward_input_dim
 from prefpipe.reward_model import RewardEnsemble
-from prefpipe.tasks import get_task
-from prefpipe.training import make_ppo, make_venv, set_single_thread
+from prefpipe.tasks import Task, get_task
+from prefpipe.training import make_ppo, make_venv, seed_envs, set_single_thread
 from prefpipe.wrappers import LearnedReward
+
+
+class _Bf16Ensemble:
+    """The ensemble with ``predict``'s bfloat16 opt-in switched on (what LearnedReward calls)."""
+
+    def __init__(self, model: RewardEnsemble):
+        self.model, self.input_dim = model, model.input_dim
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        return self.model.predict(x, bfloat16=True)
+
+
+def _plain(task: Task, cfg: TaskConfig, steps: int) -> float:
+    venv: VecEnv = make_vec_env(lambda: task.make_env(cfg.env_kwargs), n_envs=cfg.ppo.n_envs)
+    if cfg.ppo.normalize_obs:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
+    model = make_ppo(venv, cfg.ppo, seed=0)
+    seed_envs(venv, 0)
+    t0 = time.perf_counter()
+    model.learn(steps)
+    return model.num_timesteps / (time.perf_counter() - t0)
+
+
+def _learned(task: Task, cfg: TaskConfig, steps: int, ens: RewardEnsemble, bf16: bool) -> float:
+    venv, rec = make_venv(task, cfg)
+    model = make_ppo(venv, cfg.ppo, seed=0)
+    seed_envs(venv, 0)
+    model.reward_fn = LearnedReward(_Bf16Ensemble(ens) if bf16 else ens)  # type: ignore[arg-type]
+    model.recorder = rec
+    t0 = time.perf_counter()
+    model.learn(steps)
+    return model.num_timesteps / (time.perf_counter() - t0)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--task", default="lunar", choices=["lunar", "hopper", "social_nav"])
     ap.add_argument("--steps", type=int, default=65536)
     ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--params", default="profiles/default.yaml")
+    ap.add_argument("--bfloat16", action="store_true", help="also time the bfloat16 ensemble")
+    ap.add_argument("--params", default="params.yaml")
     args = ap.parse_args()
     set_single_thread()
     params = load_params(args.params)
-    task = get_task("lunar")
-    cfg = params.task_config("lunar")
+    task = get_task(args.task)
+    cfg = params.task_config(args.task)
     rm = params.reward_model
-    print(f"PPO: {cfg.ppo}\nreward model: ensemble {rm.ensemble_size} x {rm.hidden}, tanh")
+    env = task.make_env(cfg.env_kwargs)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]  # type: ignore[index]
+    ens = RewardEnsemble(reward_input_dim(obs_dim, act_dim), rm.hidden, rm.ensemble_size)
+    print(f"{args.task}  PPO: {cfg.ppo}\nreward model: ensemble {rm.ensemble_size} x {rm.hidden}")
 
-    def plain() -> float:
-        venv = make_vec_env(lambda: task.make_env(cfg.env_kwargs), n_envs=cfg.ppo.n_envs, seed=0)
-        model = make_ppo(venv, cfg.ppo, seed=0)
-        t0 = time.perf_counter()
-        model.learn(args.steps)
-        return model.num_timesteps / (time.perf_counter() - t0)
-
-    def learned() -> float:
-        env = task.make_env()
-        dim = reward_input_dim(env.observation_space.shape[0], env.action_space.shape[0])
-        ens = RewardEnsemble(dim, rm.hidden, rm.ensemble_size)
-        venv, rec = make_venv(task, cfg, seed=0)
-        model = make_ppo(venv, cfg.ppo, seed=0)
-        model.reward_fn, model.recorder = LearnedReward(ens), rec
-        t0 = time.perf_counter()
-        model.learn(args.steps)
-        return model.num_timesteps / (time.perf_counter() - t0)
-
-    p, q = [], []
+    variants: dict[str, Callable[[], float]] = {
+        "plain": lambda: _plain(task, cfg, args.steps),
+        "learned": lambda: _learned(task, cfg, args.steps, ens, bf16=False),
+    }
+    if args.bfloat16:
+        variants["learned-bf16"] = lambda: _learned(task, cfg, args.steps, ens, bf16=True)
+    runs: dict[str, list[float]] = {name: [] for name in variants}
     for i in range(args.repeats):
-        p.append(plain())
-        q.append(learned())
-        print(f"repeat {i}: plain {p[-1]:7.0f} steps/s   learned-reward {q[-1]:7.0f} steps/s")
-    print(f"plain SB3 PPO (env reward):         {np.median(p):7.0f} steps/s")
-    print(f"PPO + learned reward (ensemble {rm.ensemble_size}): {np.median(q):7.0f} steps/s")
-    print(f"ratio learned / plain: {np.median(q) / np.median(p):.3f}  (target >= 0.95)")
+        for name, run in variants.items():
+            runs[name].append(run())
+        print(f"repeat {i}: " + "   ".join(f"{n} {r[-1]:7.0f} steps/s" for n, r in runs.items()))
+    base = float(np.median(runs["plain"]))
+    for name, r in runs.items():
+        ratio = float(np.median(r)) / base
+        print(f"{name:>13}: {np.median(r):7.0f} steps/s  ratio to plain {ratio:.3f}  (>= 0.95)")
 
 
 if __name__ == "__main__":

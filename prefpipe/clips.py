@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from prefpipe.data import DataError, Rollouts
-from prefpipe.hits import SIDES, Side, clip_filename
+from prefpipe.human.hits import SIDES, Side, clip_filename
 from prefpipe.io import atomic_path
 from prefpipe.tasks.base import Task
 
@@ -210,7 +210,7 @@ def render_query_clips(
     env_kwargs: Mapping[str, Any] | None = None,
     render_every: int = 1,
 ) -> list[Path]:
-    """Both clips of every query (file names from :func:`prefpipe.hits.clip_filename`).
+    """Both clips of every query (file names from :func:`prefpipe.human.hits.clip_filename`).
 
     Each episode is replayed once for all the segments cut from it.
 

@@ -94,6 +94,19 @@ class Rollouts:
             shape = np.shape(getattr(self, name))
             if len(shape) != ndim:
                 raise DataError(f"rollouts field {name} has shape {shape}: must be {ndim}-D")
+        for name in ("obs", "act", "env_reward", "features", "terminal_obs"):
+            _check_finite_floats(f"rollouts field {name}", getattr(self, name))
+        for name in ("start", "length"):
+            if not np.issubdtype(np.asarray(getattr(self, name)).dtype, np.integer):
+                raise DataError(
+                    f"rollouts field {name} has dtype {np.asarray(getattr(self, name)).dtype}: "
+                    "must be integer"
+                )
+        if np.asarray(self.terminated).dtype != np.bool_:
+            raise DataError(
+                f"rollouts field terminated has dtype {np.asarray(self.terminated).dtype}: "
+                "must be bool"
+            )
         n = len(self.env_reward)
         for name in ("obs", "act", "features"):
             if len(getattr(self, name)) != n:
@@ -166,11 +179,14 @@ class Rollouts:
 
     @classmethod
     def load(cls, path: Path) -> Rollouts:
+        if not Path(path).is_file():
+            raise DataError(f"{path}: rollouts file not found")
         try:
             with np.load(path, allow_pickle=False) as z:
                 fields = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as err:
-            raise DataError(f"{path}: not a readable rollouts npz ({err})") from None
+        except Exception as err:  # numpy, zipfile and zlib raise many types for a damaged file
+            why = str(err) or type(err).__name__
+            raise DataError(f"{path}: not a readable rollouts npz ({why})") from None
         expected = {
             "terminal_obs",
             "obs",
@@ -190,6 +206,17 @@ class Rollouts:
             return cls(**fields, feature_names=names)
         except DataError as err:
             raise DataError(f"{path}: {err}") from None
+
+
+def _check_finite_floats(what: str, values: np.ndarray) -> None:
+    """Raises DataError unless ``values`` is a float array without NaN or infinity."""
+    arr = np.asarray(values)
+    if not np.issubdtype(arr.dtype, np.floating):
+        raise DataError(f"{what} has dtype {arr.dtype}: must be float")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row = int(np.argwhere(bad)[0][0])
+        raise DataError(f"{what}: row {row} holds a non-finite value ({arr[bad][0]})")
 
 
 def _terminal_obs(e: Episode) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 import zipfile
@@ -28,6 +29,7 @@ def atomic_path(path: Path | str) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_leftovers(path)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)
@@ -46,6 +48,21 @@ def atomic_path(path: Path | str) -> Iterator[Path]:
             tmp.unlink()
 
 
+def remove_leftovers(path: Path) -> list[Path]:
+    """Removes the temporary siblings of ``path`` that a killed :func:`atomic_path` left behind
+    (``.<name>.<8 random characters>.tmp``, as ``tempfile.mkstemp`` names them)."""
+    pattern = re.compile(rf"^\.{re.escape(path.name)}\.[A-Za-z0-9_]{{8}}\.tmp$")
+    removed = []
+    for old in path.parent.iterdir():
+        if pattern.match(old.name):
+            if old.is_dir() and not old.is_symlink():
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                old.unlink(missing_ok=True)
+            removed.append(old)
+    return removed
+
+
 def save_npz(path: Path | str, **arrays: np.ndarray) -> None:
     """Like ``np.savez_compressed`` (and loadable by ``np.load(allow_pickle=False)``), but with
     fixed zip timestamps, so the same arrays give the same bytes and the same DVC hash."""
@@ -61,6 +78,21 @@ def write_json(obj: Any, path: Path | str) -> None:
     """Writes ``obj`` as indented JSON, atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def write_metrics(metrics: dict[str, Any], path: Path | str) -> None:
+    """Writes a stage's metrics as JSON; a non-finite number becomes null (JSON has no NaN)."""
+    write_json(_finite(metrics), path)
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj
 
 
 def write_tsv(rows: list[dict[str, Any]], path: Path | str) -> None:

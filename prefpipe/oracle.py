@@ -2,7 +2,7 @@
 
 The synthetic oracle answers from a known reward: R_beta (the env reward) alone for the baseline's
 0%-error heuristic, or R_H = R_beta + w * R_p for simulated people, with a share of its strict
-answers flipped (paper Sec. V-A: 10%). Human answers come in through :mod:`prefpipe.labels`.
+answers flipped (paper Sec. V-A: 10%). Human answers come in through :mod:`prefpipe.human.mturk`.
 """
 
 from __future__ import annotations
@@ -13,12 +13,8 @@ from typing import Protocol
 import numpy as np
 
 from prefpipe.data import Segments
+from prefpipe.human.answers import PREFER_A, PREFER_B, TIE
 from prefpipe.tasks import Task
-
-PREFER_A = (1.0, 0.0)
-PREFER_B = (0.0, 1.0)
-TIE = (0.5, 0.5)
-UNRELATED = (0.0, 0.0)
 
 
 class PreferenceSource(Protocol):

@@ -80,21 +80,28 @@ class RewardEnsemble(nn.Module):
         return self.members(x).mean(dim=0)
 
     @torch.inference_mode()
-    def predict(self, x: np.ndarray, chunk: int = 1024) -> np.ndarray:
+    def predict(self, x: np.ndarray, chunk: int = 1024, bfloat16: bool = False) -> np.ndarray:
         """Numpy in, numpy out, no autograd: for relabelling rollouts.
 
         Runs in chunks of ``chunk`` rows, which keeps activations in cache: measured 1.8x faster
-        than one 16k-row batch on one core.
+        than one 16k-row batch on one core. ``bfloat16`` (opt-in) runs the matmuls under CPU
+        autocast in bfloat16: measured 3.5x faster for 3 x 256-256-256 on a CPU with AMX, with
+        rewards off by up to 1e-3; on CPUs without bfloat16 units it can be slower.
         """
         xt = torch.as_tensor(x, dtype=torch.float32)
-        return torch.cat(
-            [self.forward(xt[i : i + chunk]) for i in range(0, len(xt), chunk)]
-        ).numpy()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bfloat16):
+            out = torch.cat([self.forward(xt[i : i + chunk]) for i in range(0, len(xt), chunk)])
+        return out.float().numpy()
 
     # --- files -----------------------------------------------------------------------------
 
     def save(self, path: Path, meta: dict[str, Any] | None = None) -> None:
-        """Saves a plain dict of tensors and metadata (loadable with ``weights_only=True``)."""
+        """Saves a plain dict of tensors and metadata (loadable with ``weights_only=True``).
+
+        Raises:
+            DataError: a weight is NaN or infinite (nothing is written).
+        """
+        _check_finite(self.state_dict(), path)
         blob = {
             "format": "prefpipe.reward_ensemble/1",
             "input_dim": self.input_dim,
@@ -131,12 +138,28 @@ class RewardEnsemble(nn.Module):
                 f"observation + action size is {input_dim}"
             )
         model = cls(int(blob["input_dim"]), tuple(blob["hidden"]), int(blob["ensemble_size"]))
+        if not isinstance(blob.get("state_dict"), dict):
+            raise DataError(f"{path}: reward model field 'state_dict' is missing or not a mapping")
+        _check_finite(blob["state_dict"], path)
         try:
             model.load_state_dict(blob["state_dict"])
         except (RuntimeError, KeyError) as err:
             raise DataError(f"{path}: field 'state_dict' does not fit the model ({err})") from None
+        _check_finite(model.state_dict(), path)
         model.eval()
         return model
+
+
+def _check_finite(state: dict[str, torch.Tensor], path: Path) -> None:
+    """Every tensor float32 and finite (a cast or a NaN would load silently otherwise)."""
+    for name, t in state.items():
+        if not isinstance(t, torch.Tensor) or t.dtype != torch.float32:
+            kind = t.dtype if isinstance(t, torch.Tensor) else type(t).__name__
+            raise DataError(
+                f"{path}: reward model field 'state_dict.{name}' is {kind}: not float32"
+            )
+        if not bool(torch.isfinite(t).all()):
+            raise DataError(f"{path}: reward model field 'state_dict.{name}' holds NaN or inf")
 
 
 # --- Bradley-Terry ------------------------------------------------------------------------

@@ -8,19 +8,15 @@ the oracle, refit the reward model, repeat until the step budget is spent.
 from __future__ import annotations
 
 import logging
-import re
 import time
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
@@ -42,11 +38,13 @@ def set_single_thread() -> None:
 def make_venv(
     task: Task,
     cfg: TaskConfig,
-    seed: int,
+    *,
     n_envs: int | None = None,
     oracle_weight: float = 1.0,
 ) -> tuple[VecEnv, RecordingVecEnv]:
     """Builds ``n_envs`` Monitor-wrapped envs in one process, wrapped for reward and recording.
+
+    The envs are not seeded here: :func:`seed_envs` does that, once, after the model exists.
 
     Returns:
         The env to hand PPO (VecNormalize on top if the task asks for it) and the recording
@@ -58,7 +56,6 @@ def make_venv(
         return Monitor(task.make_env(cfg.env_kwargs))
 
     dummy = DummyVecEnv([make] * n)
-    dummy.seed(1000 * seed)
     spec = dummy.envs[0].spec
     rec = RecordingVecEnv(
         dummy,
@@ -268,97 +265,11 @@ def train_with_preferences(
     return {"ppo_seconds": t_ppo, "fit_seconds": t_fit}
 
 
-def save_policy(model: PPO, venv: VecEnv, path: Path) -> None:
-    """Saves the SB3 zip; with VecNormalize its statistics go into ``<path>.vecnormalize.npz``."""
-    from prefpipe.io import atomic_path, save_npz
-
-    with atomic_path(path) as tmp:
-        model.save(tmp.with_suffix(".zip"))
-        _strip_zip_times(tmp.with_suffix(".zip"), tmp)
-    norm = _find_vecnormalize(venv)
-    stats_path = vecnormalize_path(path)
-    if norm is not None:
-        rms = _obs_rms(norm)
-        save_npz(stats_path, mean=rms.mean, var=rms.var, count=np.asarray(rms.count))
-
-
-def _strip_zip_times(src: Path, dst: Path) -> None:
-    """Copies an SB3 zip so that the same model gives the same bytes, then removes ``src``.
-
-    Every entry's timestamp is set to 1980-01-01, and the memory addresses in the
-    human-readable reprs SB3 writes next to each serialized class (``<function f at 0x7f..>``;
-    loading uses the serialized copy, not these) are blanked.
-    """
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
-        for info in zin.infolist():
-            fixed = zipfile.ZipInfo(info.filename, date_time=(1980, 1, 1, 0, 0, 0))
-            fixed.compress_type = zipfile.ZIP_DEFLATED
-            content = zin.read(info.filename)
-            if info.filename == "data":
-                content = re.sub(rb" at 0x[0-9a-f]+", b"", content)
-            zout.writestr(fixed, content)
-    src.unlink()
-
-
-def _find_recorder(venv: VecEnv) -> RecordingVecEnv | None:
-    while isinstance(venv, VecEnv):
-        if isinstance(venv, RecordingVecEnv):
-            return venv
-        venv = getattr(venv, "venv", None)  # type: ignore[assignment]
-    return None
-
-
 def seed_envs(venv: VecEnv, seed: int) -> None:
-    """Seeds env i with ``1000 * seed + i``, after SB3 has seeded them with ``seed + i``: so the
-    envs of two run seeds never share a random stream (up to 1000 envs)."""
-    venv.seed(1000 * seed)
+    """Seeds env i with ``1000 * seed + i`` (used at the next reset), so the envs of two run
+    seeds never share a random stream (up to 1000 envs).
 
-
-def _obs_rms(norm: VecNormalize) -> RunningMeanStd:
-    rms = norm.obs_rms
-    if not isinstance(rms, RunningMeanStd):
-        raise TypeError("prefpipe supports VecNormalize on Box observations only")
-    return rms
-
-
-def vecnormalize_path(policy_path: Path) -> Path:
-    return policy_path.with_name(policy_path.stem + ".vecnormalize.npz")
-
-
-def _find_vecnormalize(venv: VecEnv) -> VecNormalize | None:
-    while isinstance(venv, VecEnv):
-        if isinstance(venv, VecNormalize):
-            return venv
-        venv = getattr(venv, "venv", None)  # type: ignore[assignment]
-    return None
-
-
-def load_policy(path: Path, venv: VecEnv, training: bool = True) -> RelabelingPPO:
-    """Loads an SB3 zip onto ``venv`` (and restores VecNormalize statistics if saved).
-
-    Args:
-        training: False freezes VecNormalize's statistics (evaluation, rollout sampling).
+    The one place prefpipe seeds envs. Call it after the model is built or loaded: SB3 seeds the
+    envs with its own seed (``seed + i``) when it builds a model, which this then replaces.
     """
-    from prefpipe.data import DataError
-
-    try:
-        model = RelabelingPPO.load(path, env=venv, device="cpu")
-    except FileNotFoundError:
-        raise DataError(f"{path}: policy file not found") from None
-    except Exception as err:  # SB3 raises many types for a damaged zip
-        raise DataError(
-            f"{path}: not a readable SB3 policy ({type(err).__name__}: {err})"
-        ) from None
-    norm = _find_vecnormalize(venv)
-    stats = vecnormalize_path(path)
-    if norm is not None and stats.exists():
-        rms = _obs_rms(norm)
-        with np.load(stats, allow_pickle=False) as z:
-            rms.mean, rms.var, rms.count = z["mean"], z["var"], float(z["count"])
-    if norm is not None:
-        norm.training = training
-    if isinstance(venv, VecEnv):
-        rec = _find_recorder(venv)
-        if rec is not None:  # the zip's n_steps decides the rollout length, not the config's
-            rec.keep_steps = max(rec.keep_steps, model.n_steps)
-    return model
+    venv.seed(1000 * seed)

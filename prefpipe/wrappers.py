@@ -270,6 +270,7 @@ def episode_returns(task: Task, ep: Episode, oracle_weight: float) -> dict[str, 
     return {
         "env_return": float(ep.env_reward.sum()),
         "oracle_return": float(ep.env_reward.sum() + oracle_weight * r_p.sum()),
+        "preference_return": float(r_p.sum()),
         "metric": task.metric(ep.features),
         **task.episode_stats(ep.features, ep.env_reward, ep.terminated),
     }

@@ -1,81 +1,28 @@
 # Paper profile (Marta et al., Sec. V): baseline 1M steps, 500k per Omega policy, 3 seeds,
 # 100 initial queries on pi_beta then 20 every 20k steps up to 300 (Lunar), 1400 queries for
 # the baseline from scratch. Hours on 2 cores: `make repro PROFILE=paper`.
-# Every key the stages declare in dvc.yaml must be present (DVC tracks them).
+# An overlay: only the keys that differ from params.yaml (prefpipe.profiles.compose merges them).
 profile: paper
-tasks: [lunar, social_nav, hopper]
 seeds: [0, 1, 2]
-omegas:                      # (Omega_beta, Omega_H); each pair must sum to 1
-  - {beta: 1.0, human: 0.0}
-  - {beta: 0.75, human: 0.25}
-  - {beta: 0.5, human: 0.5}
-  - {beta: 0.25, human: 0.75}
-  - {beta: 0.0, human: 1.0}
 task:
   lunar:
-    # RL-Zoo's LunarLanderContinuous PPO settings; actor and critic 128-128 (paper Sec. V-A).
-    ppo: {n_envs: 16, n_steps: 1024, batch_size: 64, n_epochs: 4, learning_rate: 3.0e-4,
-          gamma: 0.999, gae_lambda: 0.98, ent_coef: 0.01, clip_range: 0.2,
-          net_arch: [128, 128], normalize_obs: false}
     baseline_steps: 1000000
     sweep_steps: 500000
-    segment_length: 50       # steps per segment (1 s at the env's 50 fps)
-    clip_fps: 20             # clips of 2.5 s for a human (slowed down)
     preference_weight: 1.0   # R_H = R_beta + 1.0 * R_p
-    tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
-    env_kwargs: {}
+    baseline_reward: estimated
   social_nav:
-    # SB3's default PPO settings, 4 envs; actor and critic 128-128 (paper Sec. V-A).
-    ppo: {n_envs: 4, n_steps: 2048, batch_size: 64, n_epochs: 10, learning_rate: 3.0e-4,
-          gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
-          net_arch: [128, 128], normalize_obs: false}
     baseline_steps: 1000000
     sweep_steps: 500000
-    segment_length: 25       # 2.5 s at dt = 0.1 s
-    clip_fps: 10             # real time: clips of 2.5 s
-    preference_weight: 1.0   # R_H = R_beta + 1.0 * sfm_intensity per step
-    tie_threshold: 0.1
-    env_kwargs: {}
+    # baseline_reward: env as in params.yaml (the paper's social-navigation baseline)
   hopper:
-    # 16 envs, 256 steps each, batch 512, 5 epochs, VecNormalize on observations: about 3,700
-    # steps/s on one core here (return 1,424 at 800k steps, still rising); 128-128 as the paper.
-    ppo: {n_envs: 16, n_steps: 256, batch_size: 512, n_epochs: 5, learning_rate: 3.0e-4,
-          gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
-          net_arch: [128, 128], normalize_obs: true}
     baseline_steps: 1000000
     sweep_steps: 500000
-    segment_length: 100      # 0.8 s at the env's 125 Hz: two or three hops
-    clip_fps: 50             # clips of 2 s for a human (slowed down)
-    preference_weight: 5.0   # R_H = R_beta + 5.0 * height above 1.25 m (capped at 0.5 m)
-    tie_threshold: 1.0
-    env_kwargs: {}
+    baseline_reward: estimated
 baseline:
-  reward: estimated          # env | estimated (R^_beta from a 0%-error oracle, as the paper)
-  seed: 0
-  initial_queries: 200
-  online: {enabled: true, queries_per_update: 50, update_every_steps: 40000, max_queries: 1400}
-reward_model:
-  hidden: [256, 256, 256]
-  ensemble_size: 3
-  epochs: 30
-  refit_epochs: 3
-  batch_size: 32
-  learning_rate: 3.0e-4
-  weight_decay: 1.0e-5
-  val_fraction: 0.2
-  noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
-  seed: 0
-rollouts: {episodes: 60, seed: 1000, deterministic: false}
-queries: {n_queries: 100, rounds: 1, seed: 0}
-label: {source: oracle, error_rate: 0.1, seed: 0}
+  online: {update_every_steps: 40000, max_queries: 1400}
+rollouts: {deterministic: false}
+queries: {n_queries: 100, rounds: 1}
 sweep:
-  online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 300}
-human:
-  aggregate: majority        # majority | mean: several workers' answers -> one label
-  render_rounds: [0]         # rounds whose clips and MTurk HIT files are produced
-  base_url: "https://example.com/prefpipe-clips"   # where you host the clips for MTurk
-  instructions: >-
-    Watch both clips. Which robot behaves the way you prefer? Choose left or right; choose
-    can't tell if they seem equally good, and not comparable if the two clips show situations
-    too different to compare.
-evaluate: {episodes: 50, seed: 10000, deterministic: true, record_episodes: 2}
+  online: {max_queries: 300}
+evaluate: {episodes: 50}
+audit: {episodes: 10}

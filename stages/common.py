@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -12,13 +13,17 @@ import typer
 
 from prefpipe.config import Params, ParamsError, load_params
 from prefpipe.data import DataError
-from prefpipe.io import OutputPathError
-from prefpipe.pipeline import timed, write_stage_metrics
+from prefpipe.io import OutputPathError, write_metrics
 
+PARAMS = Path("params.yaml")
+"""The params file DVC tracks (the default of every ``--params``)."""
 ParamsOpt = Annotated[
     Path, typer.Option("--params", exists=True, dir_okay=False, help="params.yaml to read")
 ]
 TaskOpt = Annotated[str, typer.Option("--task", help="Task name, as listed in params 'tasks'")]
+SeedOpt = Annotated[
+    int, typer.Option("--seed", min=0, help="Run seed, as listed in params 'seeds'")
+]
 InFile = Annotated[Path, typer.Option(exists=True, dir_okay=False)]
 InDir = Annotated[Path, typer.Option(exists=True, file_okay=False)]
 OutPath = Annotated[Path, typer.Option()]
@@ -48,8 +53,10 @@ def run_stage(
 ) -> dict[str, Any]:
     """Runs a stage function, writes its metrics (with wall time), prints a one-line summary."""
     typer.echo(f"[{name}] started", err=True)
-    out = timed(fn, *args, **kwargs)
-    write_stage_metrics(out, metrics_path)
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    out["wall_seconds"] = round(time.perf_counter() - t0, 2)
+    write_metrics(out, metrics_path)
     typer.echo(f"[{name}] done in {out['wall_seconds']:.1f}s -> {metrics_path}", err=True)
     sys.stderr.flush()
     return out

@@ -1,4 +1,4 @@
-"""Stage 7: evaluate one Omega policy on fixed seeds (a DVC matrix item)."""
+"""Stage 7: evaluate one Omega policy, or pi_beta itself, on fixed seeds (a DVC matrix item)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,20 @@ from typing import Annotated
 
 import typer
 
-from prefpipe.pipeline import evaluate_policy, sweep_item
-from stages.common import InDir, InFile, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+from prefpipe.pipeline.evaluate import evaluate_policy
+from prefpipe.pipeline.items import SweepItem, sweep_item
+from stages.common import (
+    PARAMS,
+    InDir,
+    InFile,
+    OutPath,
+    ParamsOpt,
+    SeedOpt,
+    TaskOpt,
+    load,
+    run_stage,
+    stage_errors,
+)
 
 app = typer.Typer()
 
@@ -15,22 +27,29 @@ app = typer.Typer()
 @app.command("evaluate")
 def main(
     task: TaskOpt,
-    omega_beta: Annotated[float, typer.Option()],
-    omega_human: Annotated[float, typer.Option()],
-    seed: Annotated[int, typer.Option()],
+    seed: SeedOpt,
     policy: InDir,
     baseline: InDir,
     reward: InFile,
     metrics: OutPath,
     recording: OutPath,
-    params: ParamsOpt = "params.yaml",  # type: ignore[assignment]
+    filmstrip: OutPath,
+    clip: OutPath,
+    omega_human: Annotated[
+        float | None, typer.Option(help="Omega_H of the policy; leave out for pi_beta itself")
+    ] = None,
+    params: ParamsOpt = PARAMS,
 ) -> None:
     """Metrics JSON at METRICS and a Rerun recording at RECORDING."""
     with stage_errors():
         p = load(params, task)
-        item = sweep_item(task, omega_beta, omega_human, seed)
+        item = (
+            SweepItem(task, None, seed)
+            if omega_human is None
+            else sweep_item(task, omega_human, seed)
+        )
         run_stage(
-            f"evaluate@{task}-wH{omega_human}-s{seed}",
+            f"evaluate@{item.name}",
             metrics,
             evaluate_policy,
             p,
@@ -39,4 +58,6 @@ def main(
             baseline,
             reward,
             recording,
+            filmstrip,
+            clip,
         )

@@ -4,8 +4,19 @@ from __future__ import annotations
 
 import typer
 
-from prefpipe.pipeline import fit_human_reward
-from stages.common import InFile, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+from prefpipe.pipeline.reward import fit_human_reward
+from stages.common import (
+    PARAMS,
+    InDir,
+    InFile,
+    OutPath,
+    ParamsOpt,
+    SeedOpt,
+    TaskOpt,
+    load,
+    run_stage,
+    stage_errors,
+)
 
 app = typer.Typer()
 
@@ -13,16 +24,28 @@ app = typer.Typer()
 @app.command("fit-reward")
 def main(
     task: TaskOpt,
+    seed: SeedOpt,
     rollouts: InFile,
     queries: InFile,
     labels: InFile,
+    baseline: InDir,
     out: OutPath,
     metrics: OutPath,
-    params: ParamsOpt = "params.yaml",
-) -> None:  # type: ignore[assignment]
+    params: ParamsOpt = PARAMS,
+) -> None:
     """Reward ensemble (torch state dict) at OUT; held-out accuracy in METRICS."""
     with stage_errors():
         p = load(params, task)
         run_stage(
-            f"fit_reward@{task}", metrics, fit_human_reward, p, task, rollouts, queries, labels, out
+            f"fit_reward@{task}-{seed}",
+            metrics,
+            fit_human_reward,
+            p,
+            task,
+            seed,
+            rollouts,
+            queries,
+            labels,
+            baseline,
+            out,
         )

@@ -4,8 +4,18 @@ from __future__ import annotations
 
 import typer
 
-from prefpipe.pipeline import build_queries
-from stages.common import InFile, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+from prefpipe.pipeline.queries import build_queries
+from stages.common import (
+    PARAMS,
+    InFile,
+    OutPath,
+    ParamsOpt,
+    SeedOpt,
+    TaskOpt,
+    load,
+    run_stage,
+    stage_errors,
+)
 
 app = typer.Typer()
 
@@ -13,12 +23,15 @@ app = typer.Typer()
 @app.command("make-queries")
 def main(
     task: TaskOpt,
+    seed: SeedOpt,
     rollouts: InFile,
     out: OutPath,
     metrics: OutPath,
-    params: ParamsOpt = "params.yaml",
-) -> None:  # type: ignore[assignment]
+    params: ParamsOpt = PARAMS,
+) -> None:
     """Query table (parquet) at OUT."""
     with stage_errors():
         p = load(params, task)
-        run_stage(f"make_queries@{task}", metrics, build_queries, p, task, rollouts, out)
+        run_stage(
+            f"make_queries@{task}-{seed}", metrics, build_queries, p, task, seed, rollouts, out
+        )

@@ -8,15 +8,24 @@ from typing import Annotated
 
 import typer
 
-from prefpipe.parallel import (
+from prefpipe.repro import (
+    PYTHON,
     EngineMissing,
     Isolated,
     IsolatedModeError,
+    Worker,
     parallel_repro,
     run_in_clone,
 )
 
 app = typer.Typer()
+
+WORKER = Worker(
+    argv=(PYTHON, "-m", "stages.cli", "repro-item"),
+    code=("stages", "prefpipe", "pyproject.toml"),
+)
+"""How `prefpipe repro --no-shared-fs` starts a worker (`repro-item` below) and where the code
+it runs lives (checked for uncommitted changes, as the stages' dependencies are)."""
 
 
 @app.command("repro")
@@ -56,14 +65,15 @@ def main(
         out = parallel_repro(
             Path.cwd(),
             jobs,
-            engine,
+            engine,  # type: ignore[arg-type]
             targets or (),
-            address,  # type: ignore[arg-type]
+            address,
             say=lambda m: typer.echo(m, err=True),
             force=force,
             isolated=no_shared_fs,
             git_url=git_url,
             workdir=workdir,
+            worker=WORKER,
         )
     except (EngineMissing, IsolatedModeError) as err:
         typer.secho(f"Error: {err}", err=True, fg=typer.colors.RED)

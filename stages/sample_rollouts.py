@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import typer
 
-from prefpipe.pipeline import POLICY_FILE, sample_rollouts
-from stages.common import InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+from prefpipe.pipeline.rollouts import sample_rollouts
+from stages.common import PARAMS, InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
 
 app = typer.Typer()
 
@@ -16,8 +16,8 @@ def main(
     baseline: InDir,
     out: OutPath,
     metrics: OutPath,
-    params: ParamsOpt = "params.yaml",
-) -> None:  # type: ignore[assignment]
+    params: ParamsOpt = PARAMS,
+) -> None:
     """Episodes of the baseline policy in BASELINE, saved as an npz at OUT."""
     with stage_errors():
         p = load(params, task)
@@ -27,6 +27,6 @@ def main(
             sample_rollouts,
             p,
             task,
-            baseline / POLICY_FILE,
+            baseline,
             out,
         )

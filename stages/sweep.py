@@ -6,12 +6,15 @@ from typing import Annotated
 
 import typer
 
-from prefpipe.pipeline import sweep_item, train_sweep_policy
+from prefpipe.pipeline.items import sweep_item
+from prefpipe.pipeline.sweep import train_sweep_policy
 from stages.common import (
+    PARAMS,
     InDir,
     InFile,
     OutPath,
     ParamsOpt,
+    SeedOpt,
     TaskOpt,
     load,
     progress,
@@ -25,9 +28,8 @@ app = typer.Typer()
 @app.command("sweep")
 def main(
     task: TaskOpt,
-    omega_beta: Annotated[float, typer.Option(help="Omega_beta")],
-    omega_human: Annotated[float, typer.Option(help="Omega_H (Omega_beta + Omega_H = 1)")],
-    seed: Annotated[int, typer.Option()],
+    omega_human: Annotated[float, typer.Option(help="Omega_H; Omega_beta = 1 - Omega_H")],
+    seed: SeedOpt,
     baseline: InDir,
     reward: InFile,
     rollouts: InFile,
@@ -36,14 +38,14 @@ def main(
     out: OutPath,
     curve: OutPath,
     metrics: OutPath,
-    params: ParamsOpt = "params.yaml",  # type: ignore[assignment]
+    params: ParamsOpt = PARAMS,
 ) -> None:
     """PPO on Omega_beta R^_beta + Omega_H R^_H from the baseline policy; policy into OUT."""
     with stage_errors():
         p = load(params, task)
-        item = sweep_item(task, omega_beta, omega_human, seed)
+        item = sweep_item(task, omega_human, seed)
         run_stage(
-            f"sweep@{task}-wH{omega_human}-s{seed}",
+            f"sweep@{item.name}",
             metrics,
             train_sweep_policy,
             p,

@@ -4,26 +4,42 @@ from __future__ import annotations
 
 import typer
 
-from prefpipe.pipeline import train_baseline
-from stages.common import OutPath, ParamsOpt, TaskOpt, load, progress, run_stage, stage_errors
+from prefpipe.pipeline.baseline import train_baseline
+from stages.common import (
+    PARAMS,
+    OutPath,
+    ParamsOpt,
+    SeedOpt,
+    TaskOpt,
+    load,
+    progress,
+    run_stage,
+    stage_errors,
+)
 
 app = typer.Typer()
 
 
 @app.command("train-baseline")
 def main(
-    task: TaskOpt, out: OutPath, curve: OutPath, metrics: OutPath, params: ParamsOpt = "params.yaml"
-) -> None:  # type: ignore[assignment]
-    """PPO baseline pi_beta and the tanh baseline reward R^_beta: policy.zip and reward_beta.pt
-    in OUT."""
+    task: TaskOpt,
+    seed: SeedOpt,
+    out: OutPath,
+    curve: OutPath,
+    metrics: OutPath,
+    params: ParamsOpt = PARAMS,
+) -> None:
+    """PPO baseline pi_beta and the tanh baseline reward R^_beta (reward_beta.pt), in the folder
+    OUT."""
     with stage_errors():
         p = load(params, task)
         run_stage(
-            f"train_baseline@{task}",
+            f"train_baseline@{task}-{seed}",
             metrics,
             train_baseline,
             p,
             task,
+            seed,
             out,
             curve,
             progress=progress,

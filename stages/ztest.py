@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import typer
 
-from prefpipe.pipeline import agreement
-from stages.common import InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+from prefpipe.pipeline.ztest import agreement
+from stages.common import PARAMS, InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
 
 app = typer.Typer()
 
 
 @app.command("ztest")
-def main(task: TaskOpt, labels: InDir, metrics: OutPath, params: ParamsOpt = "params.yaml") -> None:  # type: ignore[assignment]
+def main(task: TaskOpt, labels: InDir, metrics: OutPath, params: ParamsOpt = PARAMS) -> None:
     """Human vs oracle agreement from the label stage's folder LABELS into METRICS."""
     with stage_errors():
         p = load(params, task)

@@ -6,17 +6,33 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
-from prefpipe.config import Params, params_from_dict
+from prefpipe.config import Params, RewardModelConfig, TaskConfig, params_from_dict
 from prefpipe.data import Episode, Rollouts
+from prefpipe.profiles import compose, profile_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def smoke_config() -> dict:
+    """The full params of the smoke profile: profiles/smoke.yaml composed over params.yaml."""
+    return profile_params(ROOT / "params.yaml", ROOT / "profiles" / "smoke.yaml")
+
+
+def smoke_task_config(task: str = "lunar", *, ppo: dict | None = None, **fields) -> TaskConfig:
+    """The smoke profile's settings of ``task``, with ``ppo`` keys and other fields replaced
+    (every key is required, so tests start from a whole profile and change what they test)."""
+    return TaskConfig(**compose(smoke_config()["task"][task], {"ppo": ppo or {}, **fields}))
+
+
+def smoke_reward_model_config(**fields) -> RewardModelConfig:
+    """The smoke profile's reward-model settings with ``fields`` replaced."""
+    return RewardModelConfig(**compose(smoke_config()["reward_model"], fields))
+
+
 @pytest.fixture
 def smoke_dict() -> dict:
-    return yaml.safe_load((ROOT / "profiles" / "smoke.yaml").read_text())
+    return smoke_config()
 
 
 @pytest.fixture

@@ -15,7 +15,7 @@ from prefpipe.clips import (
     write_clip,
 )
 from prefpipe.data import DataError, Episode, Rollouts
-from prefpipe.hits import clip_filename
+from prefpipe.human.hits import clip_filename
 from prefpipe.tasks import get_task
 
 SEED = 11
@@ -136,15 +136,18 @@ def test_render_query_clips(tmp_path: Path, rollouts: Rollouts) -> None:
 
 def test_replay_matches_rollouts_sampled_by_the_pipeline(tmp_path: Path) -> None:
     """The contract with ``sample_rollouts``: episode e was reset with ``seed + e``."""
-    from prefpipe.config import PPOConfig, TaskConfig
-    from prefpipe.pipeline import run_policy
+    from prefpipe.pipeline.rollouts import run_policy
+    from prefpipe.policy_io import save_policy
     from prefpipe.training import make_ppo, make_venv
+    from tests.conftest import smoke_task_config
 
     task = get_task("lunar")
-    cfg = TaskConfig(ppo=PPOConfig(n_envs=1, n_steps=16, batch_size=16, net_arch=(16,)))
-    venv, _ = make_venv(task, cfg, 0, n_envs=1)
-    make_ppo(venv, cfg.ppo, 0).save(tmp_path / "policy.zip")
-    eps = run_policy(task, cfg, tmp_path / "policy.zip", 2, 42, deterministic=False)
+    cfg = smoke_task_config(
+        ppo={"n_envs": 1, "n_steps": 16, "batch_size": 16, "n_epochs": 4, "net_arch": (16,)}
+    )
+    venv, _ = make_venv(task, cfg, n_envs=1)
+    save_policy(make_ppo(venv, cfg.ppo, 0), venv, tmp_path / "policy")
+    eps = run_policy(task, cfg, tmp_path / "policy", 2, 42, deterministic=False)
     r = Rollouts.from_episodes(eps, task.feature_names)
     for e in range(r.n_episodes):
         n = int(r.length[e])

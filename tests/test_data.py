@@ -149,7 +149,7 @@ def test_a_hand_edited_queries_table_names_file_row_and_column(
     tmp_path, rollouts: Rollouts, suffix: str, bad: float
 ) -> None:
     from prefpipe.data import write_table
-    from prefpipe.pipeline import load_queries
+    from prefpipe.pipeline.queries import load_queries
 
     q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0)).astype({"start_b": float})
     q.loc[3, "start_b"] = bad
@@ -167,3 +167,48 @@ def test_a_query_outside_the_rollouts_is_named(rollouts: Rollouts) -> None:
     q.loc[2, "episode_b"] = rollouts.n_episodes
     with pytest.raises(DataError, match=r"query 2: episode_b = 3, start_b = \d+ lies outside"):
         query_segments(rollouts, q, 10)
+
+
+@pytest.mark.parametrize("field", ["obs", "act", "env_reward", "features", "terminal_obs"])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_a_non_finite_value_in_rollouts_is_one_error_naming_file_and_field(
+    tmp_path, rollouts: Rollouts, field: str, bad: float
+) -> None:
+    path = tmp_path / "r.npz"
+    rollouts.save(path)
+    with np.load(path) as z:
+        fields = {k: z[k] for k in z.files}
+    fields[field] = fields[field].copy()
+    fields[field].reshape(-1)[min(7, fields[field].size - 1)] = bad
+    np.savez(tmp_path / "nan.npz", **fields)
+    with pytest.raises(DataError, match=rf"nan.npz: rollouts field {field}: row \d+ holds a non-"):
+        Rollouts.load(tmp_path / "nan.npz")
+
+
+def test_a_wrong_dtype_truncated_or_empty_rollouts_file_is_one_error(
+    tmp_path, rollouts: Rollouts
+) -> None:
+    path = tmp_path / "r.npz"
+    rollouts.save(path)
+    with np.load(path) as z:
+        fields = {k: z[k] for k in z.files}
+    np.savez(tmp_path / "dtype.npz", **{**fields, "obs": fields["obs"].astype(str)})
+    with pytest.raises(DataError, match=r"dtype.npz: rollouts field obs has dtype <U\d+: must be"):
+        Rollouts.load(tmp_path / "dtype.npz")
+    (tmp_path / "cut.npz").write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(DataError, match=r"cut.npz: not a readable rollouts npz"):
+        Rollouts.load(tmp_path / "cut.npz")
+    (tmp_path / "empty.npz").write_bytes(b"")
+    with pytest.raises(DataError, match=r"empty.npz: not a readable rollouts npz"):
+        Rollouts.load(tmp_path / "empty.npz")
+
+
+def test_a_queries_table_with_a_duplicate_id_names_the_row(tmp_path, rollouts: Rollouts) -> None:
+    from prefpipe.data import write_table
+    from prefpipe.pipeline.queries import load_queries
+
+    q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0))
+    q.loc[3, "query_id"] = q.loc[1, "query_id"]
+    write_table(q, tmp_path / "q.csv")
+    with pytest.raises(DataError, match=r"q.csv: row 5: query_id = 1: appears more than once"):
+        load_queries(tmp_path / "q.csv")

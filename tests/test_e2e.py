@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from prefpipe.profiles import write_profile_params
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.e2e
@@ -61,7 +62,9 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     repo = tmp_path / "repo"
     repo.mkdir()
     _copy_repo(repo)
-    shutil.copy(repo / "profiles" / "smoke.yaml", repo / "params.yaml")
+    write_profile_params(
+        repo / "params.yaml", repo / "profiles" / "smoke.yaml", repo / "params.yaml"
+    )
     _sh(["git", "init", "-q"], repo)
 
     out = _sh(["dvc", "repro"], repo)
@@ -71,51 +74,52 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     params = yaml.safe_load((repo / "params.yaml").read_text())
     tasks = params["tasks"]
     assert tasks == ["lunar", "social_nav", "hopper"]
-    items = [
-        f"{t}/wH{o['human']}_s{s}" for t in tasks for o in params["omegas"] for s in params["seeds"]
-    ]
-    per_task = [
-        "data/baseline/{t}/policy.zip",
-        "data/baseline/{t}/reward_beta.pt",
-        "data/rollouts/{t}.npz",
-        "data/queries/{t}.parquet",
-        "data/labels/{t}/labels.parquet",
-        "data/labels/{t}/rejects.csv",
-        "data/reward/{t}/reward_human.pt",
-        "data/hits/{t}/round0.csv",
+    runs = [f"{t}-{s}" for t in tasks for s in params["seeds"]]
+    items = [f"{t}-{o}-{s}" for t in tasks for o in params["omegas"] for s in params["seeds"]]
+    per_run = [
+        "data/baseline/{r}/reward_beta.pt",
+        "data/rollouts/{r}.npz",
+        "data/queries/{r}.parquet",
+        "data/labels/{r}/labels.parquet",
+        "data/labels/{r}/rejects.csv",
+        "data/reward/{r}.pt",
+        "reports/recordings/baseline/{r}.rrd",
     ]
     for path in [
-        *[p.format(t=t) for p in per_task for t in tasks],
+        *[p.format(r=r) for p in per_run for r in runs],
+        *[f"data/hits/{t}/round0.csv" for t in tasks],
         "reports/index.html",
         "reports/metrics/report.json",
-        *[f"data/sweep/{i}/policy.zip" for i in items],
         *[f"reports/recordings/{i}.rrd" for i in items],
     ]:
         assert (repo / path).is_file(), path
+    for folder in [*[f"data/baseline/{r}" for r in runs], *[f"data/sweep/{i}" for i in items]]:
+        assert list((repo / folder).iterdir()), folder  # a policy folder, never empty
     for t in tasks:  # the human-study artifacts: both clips of every round-0 query
         clips = sorted((repo / "data" / "clips" / t).glob("*.mp4"))
         assert len(clips) == 2 * 10 and all(c.stat().st_size > 0 for c in clips)
         assert "crowd-form" in (repo / "data" / "hits" / t / "hit_template.html").read_text()
     metrics = list((repo / "reports" / "metrics").rglob("*.json"))
-    # 8 per-task stages, 2 matrix stages, the report
-    assert len(metrics) == 8 * len(tasks) + 2 * len(items) + 1
+    # 6 per-run stages (baseline, rollouts, queries, label, fit, evaluate_baseline), 3 per-task
+    # (render, hits, ztest), 2 matrix stages, the report and what it summarises
+    assert len([m for m in metrics if m.parent.name != "summary" and m.name != "checks.json"]) == (
+        6 * len(runs) + 3 * len(tasks) + 2 * len(items) + 1
+    )
     for m in metrics:
         assert _finite(json.loads(m.read_text())), m
-    shown = _sh(["dvc", "metrics", "show", "--json"], repo)
-    assert "val_accuracy" in shown and "env_return_mean" in shown
+    fit = json.loads((repo / "reports/metrics/fit_reward/lunar-0.json").read_text())
+    assert "val_accuracy" in fit and "audit_human_kendall_all" in fit
 
     # Nothing to do on a second run.
     assert _ran(_sh(["dvc", "repro"], repo)) == set()
 
     # Change one Omega: only its matrix items (one sweep, one evaluate per task) and the report.
-    text = (repo / "params.yaml").read_text()
-    new = text.replace("{beta: 0.0, human: 1.0}", "{beta: 0.1, human: 0.9}")
-    assert new != text
-    (repo / "params.yaml").write_text(new)
+    params["omegas"][-1] = 0.9
+    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     out = _sh(["dvc", "repro"], repo)
-    assert _ran(out) == {f"{s}@{t}-omega1-0" for s in ("sweep", "evaluate") for t in tasks} | {
+    assert _ran(out) == {f"{s}@{t}-0.9-0" for s in ("sweep", "evaluate") for t in tasks} | {
         "report"
     }
-    assert (repo / "data/sweep/lunar/wH0.9_s0/policy.zip").is_file()
+    assert list((repo / "data/sweep/lunar-0.9-0").iterdir())
     html = (repo / "reports" / "index.html").read_text()
-    assert "0.9" in html and "Ω=(0.1, 0.9)" in html
+    assert "0.9" in html

@@ -6,25 +6,30 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from prefpipe.config import RewardModelConfig
 from prefpipe.data import DataError, Segments
 from prefpipe.reward_model import (
     RewardEnsemble,
     bradley_terry_loss,
     fit_reward_model,
     preference_accuracy,
+    preference_logits,
     segment_returns,
 )
+from tests.conftest import smoke_reward_model_config
 
 finite = st.floats(-50, 50, allow_nan=False)
 
 
 @given(finite, finite)
-def test_probabilities_are_complementary_and_bounded(ra: float, rb: float) -> None:
-    logit = torch.tensor(ra - rb, dtype=torch.float64)
-    p_ab, p_ba = torch.sigmoid(logit), torch.sigmoid(-logit)
+def test_preference_probabilities_are_complementary_and_bounded(ra: float, rb: float) -> None:
+    """prefpipe's own logits: p(a > b) = 1 - p(b > a), both in [0, 1]."""
+    a, b = torch.tensor([ra], dtype=torch.float64), torch.tensor([rb], dtype=torch.float64)
+    p_ab = torch.sigmoid(preference_logits(a, b))
+    p_ba = torch.sigmoid(preference_logits(b, a))
     assert 0.0 <= float(p_ab) <= 1.0
     assert float(p_ab + p_ba) == pytest.approx(1.0)
+    if ra - rb > 1e-6:  # the segment with the higher return is the preferred one
+        assert float(p_ab) > 0.5
 
 
 @given(finite, finite)
@@ -95,7 +100,10 @@ def test_fit_recovers_a_linear_preference() -> None:
     rng = np.random.default_rng(0)
     w = np.array([1.0, -0.5, 0.0], np.float32) * 0.2
     a, b, labels = _linear_segments(rng, 400, 5, 3, w)
-    cfg = RewardModelConfig(hidden=(32, 32), ensemble_size=2, batch_size=32, val_fraction=0.25)
+    cfg = smoke_reward_model_config(
+        hidden=(32, 32), ensemble_size=2, batch_size=32, val_fraction=0.25, learning_rate=3e-4,
+        weight_decay=1e-5, noise_prob=0.1, seed=0,
+    )  # fmt: skip
     model = RewardEnsemble(3, cfg.hidden, cfg.ensemble_size)
     before = preference_accuracy(model, a, b, labels)
     res = fit_reward_model(model, a, b, labels, cfg, rng, epochs=30)
@@ -150,3 +158,22 @@ def test_noise_prob_bounds_the_loss_of_a_confident_right_answer() -> None:
     # and a confidently wrong answer costs at most -log(noise_prob / 2)
     wrong = float(bradley_terry_loss(b, a, lab, noise_prob=0.1))
     assert wrong == pytest.approx(-np.log(0.05), rel=1e-4)
+
+
+def test_a_model_with_a_non_finite_weight_is_never_written_nor_loaded(tmp_path) -> None:
+    model = RewardEnsemble(5, (8,), 2, seed=0)
+    good = tmp_path / "good.pt"
+    model.save(good)
+    with torch.no_grad():
+        next(model.parameters()).view(-1)[0] = float("nan")
+    bad = tmp_path / "bad.pt"
+    with pytest.raises(DataError, match=r"bad.pt: reward model field 'state_dict\..*' holds NaN"):
+        model.save(bad)
+    assert not bad.exists() and list(tmp_path.iterdir()) == [good]
+    # A file someone else wrote with a NaN weight is refused on load, naming the field.
+    blob = torch.load(good, weights_only=True)
+    key = next(iter(blob["state_dict"]))
+    blob["state_dict"][key] = torch.full_like(blob["state_dict"][key], float("inf"))
+    torch.save(blob, bad)
+    with pytest.raises(DataError, match=rf"bad.pt: reward model field 'state_dict.{key}'"):
+        RewardEnsemble.load(bad, 5)

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 import torch
 
-from prefpipe.config import PPOConfig, TaskConfig
 from prefpipe.reward_model import RewardEnsemble
 from prefpipe.tasks import get_task
-from prefpipe.training import make_ppo, make_venv
+from prefpipe.training import make_ppo, make_venv, seed_envs
 from prefpipe.wrappers import EnvReward, LearnedReward, Scalarized, absorbing_tail
+from tests.conftest import smoke_task_config
 
 LUNAR = get_task("lunar")
-TINY = TaskConfig(ppo=PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,)))
+TINY = smoke_task_config(ppo={"n_envs": 2, "n_steps": 64, "batch_size": 64, "net_arch": (8,)})
 
 
 class Const:
@@ -62,8 +62,9 @@ def test_absorbing_tail_counts_discounted_steps_to_the_time_limit() -> None:
 
 
 def test_recorder_episodes_match_what_the_env_returned() -> None:
-    venv, rec = make_venv(LUNAR, TINY, seed=3)
+    venv, rec = make_venv(LUNAR, TINY)
     model = make_ppo(venv, TINY.ppo, seed=3)
+    seed_envs(venv, 3)
     model.learn(2 * 64 * 4)
     assert len(rec.episodes) == len(rec.curve) > 0
     monitor_returns = [info["r"] for info in model.ep_info_buffer]
@@ -75,8 +76,9 @@ def test_recorder_episodes_match_what_the_env_returned() -> None:
 
 
 def test_relabelling_ppo_trains_on_the_learned_reward_with_absorbing_tail() -> None:
-    venv, rec = make_venv(LUNAR, TINY, seed=0)
+    venv, rec = make_venv(LUNAR, TINY)
     model = make_ppo(venv, TINY.ppo, seed=0)
+    seed_envs(venv, 0)
     model.reward_fn, model.recorder = Const(0.25, absorbing_value=-1.0), rec
     model.learn(64 * 2 * 3)
     steps = rec.last_steps(64)
@@ -89,8 +91,9 @@ def test_relabelling_ppo_trains_on_the_learned_reward_with_absorbing_tail() -> N
 
 
 def test_recorder_episodes_are_the_exact_steps_each_env_saw() -> None:
-    cfg = TaskConfig(ppo=PPOConfig(n_envs=2, n_steps=8, batch_size=16, n_epochs=1, net_arch=(8,)))
-    venv, rec = make_venv(LUNAR, cfg, seed=1)
+    cfg = smoke_task_config(ppo={"n_envs": 2, "n_steps": 8, "batch_size": 16, "net_arch": (8,)})
+    venv, rec = make_venv(LUNAR, cfg)
+    seed_envs(venv, 1)
     obs = venv.reset()
     rng = np.random.default_rng(0)
     seen: list[list[np.ndarray]] = [[], []]  # observations env 0 / env 1 acted on, per episode
@@ -111,31 +114,32 @@ def test_recorder_episodes_are_the_exact_steps_each_env_saw() -> None:
 
 
 def test_run_policy_returns_more_episodes_than_the_recorder_keeps(tmp_path) -> None:
-    from prefpipe.pipeline import run_policy
-    from prefpipe.training import save_policy
+    from prefpipe.pipeline.rollouts import run_policy
+    from prefpipe.policy_io import save_policy
 
-    cfg = TaskConfig(ppo=PPOConfig(n_envs=1, n_steps=16, batch_size=16, n_epochs=1, net_arch=(4,)))
-    venv, rec = make_venv(LUNAR, cfg, seed=0)
+    cfg = smoke_task_config(ppo={"n_envs": 1, "n_steps": 16, "batch_size": 16, "net_arch": (4,)})
+    venv, rec = make_venv(LUNAR, cfg)
     model = make_ppo(venv, cfg.ppo, seed=0)
-    save_policy(model, venv, tmp_path / "p.zip")
+    save_policy(model, venv, tmp_path / "p")
     rec.episodes = type(rec.episodes)(maxlen=3)  # a tiny deque makes the old bug show fast
-    eps = run_policy(LUNAR, cfg, tmp_path / "p.zip", episodes=5, seed=7, deterministic=True)
+    eps = run_policy(LUNAR, cfg, tmp_path / "p", episodes=5, seed=7, deterministic=True)
     assert len(eps) == 5
 
 
 def test_relabelling_after_load_keeps_the_timeout_bootstrap(tmp_path) -> None:
-    from prefpipe.training import load_policy, save_policy
+    from prefpipe.policy_io import load_policy, save_policy
 
     # A 20-step time limit: truncations inside one rollout, so SB3 adds gamma * V(s_T) there.
-    cfg = TaskConfig(
-        ppo=PPOConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,)),
+    cfg = smoke_task_config(
+        ppo={"n_envs": 2, "n_steps": 64, "batch_size": 64, "net_arch": (8,)},
         env_kwargs={"max_episode_steps": 20},
     )
-    venv, _rec = make_venv(LUNAR, cfg, seed=0)
+    venv, _rec = make_venv(LUNAR, cfg)
     model = make_ppo(venv, cfg.ppo, seed=0)
-    save_policy(model, venv, tmp_path / "p.zip")
-    venv2, rec2 = make_venv(LUNAR, cfg, seed=0)
-    loaded = load_policy(tmp_path / "p.zip", venv2)
+    save_policy(model, venv, tmp_path / "p")
+    venv2, rec2 = make_venv(LUNAR, cfg)
+    loaded = load_policy(tmp_path / "p", venv2)
+    seed_envs(venv2, 0)
     loaded.reward_fn, loaded.recorder = Const(0.0), rec2
     loaded.learn(64 * 2)
     steps = rec2.last_steps(64)

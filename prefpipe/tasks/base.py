@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from prefpipe.shapes import Shape
 
 
 class Task(abc.ABC):
@@ -67,4 +70,20 @@ class Task(abc.ABC):
 
     def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
         """2D geometry of one episode for Rerun: named ``[T, 2]`` point tracks."""
+        return {}
+
+    def draw_static(self, env: gym.Env) -> dict[str, Shape]:
+        """Scene geometry that stays fixed through an episode (terrain, walls), for Rerun.
+
+        Called once after ``reset``; ``env`` is the unwrapped env. Shapes come from
+        :mod:`prefpipe.recording`.
+        """
+        return {}
+
+    def draw_step(self, env: gym.Env) -> dict[str, Shape]:
+        """Scene geometry of the env's current state (the unwrapped env), for Rerun.
+
+        Each name must keep its shape type across steps. A task that does not override this
+        draws no scene: its recordings show the feature tracks of :meth:`draw` instead.
+        """
         return {}

@@ -20,11 +20,15 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
 import numpy as np
 
 from prefpipe.tasks.base import Task
+
+if TYPE_CHECKING:
+    from prefpipe.shapes import Shape
 
 # MuJoCo picks its OpenGL backend when it is first imported: headless EGL (Mesa's libEGL,
 # installed by `make system-deps`) unless the user chose another.
@@ -37,6 +41,7 @@ HEIGHT_CAP = 0.5
 """Most height above STAND_HEIGHT that R_p credits (m)."""
 DT = 0.008
 """Hopper-v5's control time step (frame_skip 4 x 0.002 s)."""
+_GEOM_PLANE, _GEOM_CAPSULE = 0, 3  # mujoco.mjtGeom values
 
 
 class HopperTask(Task):
@@ -74,6 +79,40 @@ class HopperTask(Task):
     def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
         x = np.cumsum(features[:, _VX]) * DT
         return {"torso": np.stack([x, features[:, _Z]], axis=1)}
+
+    def draw_static(self, env: gym.Env) -> dict[str, Shape]:
+        """The floor plane, as a thin box of the plane's size."""
+        from prefpipe.shapes import Boxes
+
+        u: Any = env.unwrapped
+        planes = np.flatnonzero(u.model.geom_type == _GEOM_PLANE)
+        if not len(planes):
+            return {}
+        size = u.model.geom_size[planes]
+        half = np.stack([size[:, 0], size[:, 1], np.full(len(planes), 0.005)], axis=1)
+        centers = u.data.geom_xpos[planes] - np.array([0.0, 0.0, 0.005])
+        quats = np.tile([0.0, 0.0, 0.0, 1.0], (len(planes), 1))
+        return {"floor": Boxes(centers, half, quats, (200, 225, 200))}
+
+    def draw_step(self, env: gym.Env) -> dict[str, Shape]:
+        """The body's capsule geoms at their MuJoCo poses (``geom_xpos``, ``geom_xmat``)."""
+        import mujoco
+
+        from prefpipe.shapes import Capsules
+
+        u: Any = env.unwrapped
+        caps = np.flatnonzero(u.model.geom_type == _GEOM_CAPSULE)
+        mats = u.data.geom_xmat[caps].reshape(-1, 3, 3)
+        radius, half_len = u.model.geom_size[caps, 0], u.model.geom_size[caps, 1]
+        quats = np.empty((len(caps), 4))
+        wxyz = np.empty(4)
+        for k, mat in enumerate(u.data.geom_xmat[caps]):
+            mujoco.mju_mat2Quat(wxyz, mat)
+            quats[k] = wxyz[[1, 2, 3, 0]]
+        # A MuJoCo capsule is centred on its pose along local z; Rerun's starts at one cap.
+        start = u.data.geom_xpos[caps] - mats[:, :, 2] * half_len[:, None]
+        colors = (u.model.geom_rgba[caps, :3] * 255).astype(np.uint8)
+        return {"body": Capsules(start, quats, 2 * half_len, radius, colors)}
 
 
 TASK = HopperTask()

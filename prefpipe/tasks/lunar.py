@@ -24,11 +24,15 @@ vertical velocity, ``obs[6:8]`` the leg contacts):
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
 import numpy as np
 
 from prefpipe.tasks.base import Task
+
+if TYPE_CHECKING:
+    from prefpipe.shapes import Shape
 
 _X, _Y, _VX, _VY, _LEG1, _LEG2 = range(6)
 DESCENT_CAP = 0.3
@@ -80,6 +84,34 @@ class LunarTask(Task):
 
     def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
         return {"lander": features[:, [_X, _Y]]}
+
+    def draw_static(self, env: gym.Env) -> dict[str, Shape]:
+        """The terrain (the moon's edge fixtures) and the helipad with its flag poles."""
+        from prefpipe.shapes import Strips
+
+        u: Any = env.unwrapped
+        edges = [np.array(f.shape.vertices) for f in u.moon.fixtures]
+        x1, x2, y = u.helipad_x1, u.helipad_x2, u.helipad_y
+        pad = [np.array([[x1, y], [x2, y]])] + [
+            np.array([[x, y], [x, y + 50 / 30.0]])
+            for x in (x1, x2)  # 50 px poles, SCALE 30
+        ]
+        return {
+            "terrain": Strips(edges, (90, 90, 90)),
+            "helipad": Strips(pad, (204, 204, 0)),
+        }
+
+    def draw_step(self, env: gym.Env) -> dict[str, Shape]:
+        """The lander's body and legs: their Box2D polygon fixtures in world units."""
+        from prefpipe.shapes import Strips
+
+        u: Any = env.unwrapped
+        outlines = []
+        for body in (u.lander, *u.legs):
+            for fixture in body.fixtures:
+                pts = [tuple(body.transform * v) for v in fixture.shape.vertices]
+                outlines.append(np.array([*pts, pts[0]]))
+        return {"lander": Strips(outlines, (128, 102, 230))}
 
 
 TASK = LunarTask()

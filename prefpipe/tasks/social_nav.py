@@ -26,11 +26,15 @@ collision, time to goal (steps of successful episodes) and the minimum distance 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
 import numpy as np
 
 from prefpipe.tasks.base import Task
+
+if TYPE_CHECKING:
+    from prefpipe.shapes import Shape
 
 FEATURES = (
     "sfm_intensity",
@@ -44,6 +48,8 @@ FEATURES = (
     "robot_y",
 )
 _INTENSITY, _ALIGN, _COLLISION, _GOALS, _SUCCESS, _MIN_DIST, _GOAL_DIST, _X, _Y = range(9)
+_RAY_COLORS = {-1: (225, 225, 225), 0: (40, 170, 70), 1: (120, 120, 120), 2: (50, 90, 200)}
+"""Ray colour by hit class (none, goal, wall, human; see prefpipe.envs.social_nav)."""
 
 
 class SocialNavTask(Task):
@@ -85,6 +91,45 @@ class SocialNavTask(Task):
 
     def draw(self, features: np.ndarray) -> dict[str, np.ndarray]:
         return {"robot": features[:, [_X, _Y]]}
+
+    def draw_static(self, env: gym.Env) -> dict[str, Shape]:
+        """The room's walls."""
+        from prefpipe.shapes import Strips
+
+        u: Any = env.unwrapped
+        return {"walls": Strips(list(u.geometry()["walls"]), (60, 60, 60))}
+
+    def draw_step(self, env: gym.Env) -> dict[str, Shape]:
+        """Robot, humans, goals (current dark green, reached grey), rays coloured by what they
+        hit, and arrows: the SFM force on the robot (red), the robot's and humans' velocities."""
+        from prefpipe.shapes import Arrows, Circles, Strips
+
+        g = env.unwrapped.geometry()  # type: ignore[attr-defined]
+        robot = g["robot_position"]
+        n_goals = len(g["goals"])
+        goal_colors = np.array(
+            [
+                (200, 200, 200) if k < int(g["goals_reached"])
+                else (40, 170, 70) if k == int(g["current_goal"])
+                else (170, 225, 180)
+                for k in range(n_goals)
+            ],
+            dtype=np.uint8,
+        )  # fmt: skip
+        ray_colors = np.array([_RAY_COLORS.get(int(h), _RAY_COLORS[-1]) for h in g["ray_hits"]])
+        humans = g["human_positions"]
+        return {
+            "goals": Circles(g["goals"], float(g["goal_radius"]), goal_colors),
+            "rays": Strips([np.stack([robot, end]) for end in g["ray_ends"]], ray_colors, 0.01),
+            "humans": Circles(humans, g["human_radii"], (50, 90, 200)),
+            "robot": Circles(robot[None], float(g["robot_radius"]), (240, 140, 30)),
+            "sfm_force": Arrows(robot[None], g["sfm_force"][None], (220, 30, 30)),
+            "velocities": Arrows(
+                np.concatenate([robot[None], humans]),
+                np.concatenate([g["robot_velocity"][None], g["human_velocities"]]),
+                (20, 20, 20),
+            ),
+        }
 
 
 TASK = SocialNavTask()

@@ -270,3 +270,19 @@ def test_driving_into_a_human_is_a_human_collision() -> None:
             break
     assert info["collision_human"] == 1.0 and info["collision_wall"] == 0.0 and terminated
     assert info["min_human_distance"] < 0.01
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import gymnasium, prefpipe; gymnasium.make('prefpipe/SocialNav-v0')",
+        "import gymnasium; gymnasium.make('prefpipe:prefpipe/SocialNav-v0')",
+    ],
+)
+def test_the_env_is_made_by_id_after_import_prefpipe_alone(code: str) -> None:
+    """A fresh interpreter: nothing but ``import prefpipe`` (or Gymnasium's module:id form)."""
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]

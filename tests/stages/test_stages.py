@@ -6,109 +6,15 @@ import json
 import shutil
 from pathlib import Path
 
-import pytest
 import yaml
-from typer.testing import CliRunner
 
-from stages.cli import app
 from tests.conftest import ROOT
-
-# Wide enough that Typer's error panel does not wrap long tmp paths.
-runner = CliRunner(env={"COLUMNS": "400", "TERMINAL_WIDTH": "400"})
-
-
-def run(*args: str):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("stages")
-    params = yaml.safe_load((ROOT / "profiles" / "smoke.yaml").read_text())
-    params["tasks"] = ["lunar"]  # the chain below runs one task; the e2e test runs them all
-    (d / "params.yaml").write_text(yaml.safe_dump(params))
-    return d
-
-
-@pytest.fixture(scope="module")
-def pipeline(workdir: Path) -> Path:
-    d, p = workdir, workdir / "params.yaml"
-    (d / "human").mkdir()
-    steps = [
-        (
-            "train-baseline",
-            "--task",
-            "lunar",
-            "--out",
-            d / "baseline",
-            "--curve",
-            d / "bc.tsv",
-            "--metrics",
-            d / "m_base.json",
-        ),
-        (
-            "sample-rollouts",
-            "--task",
-            "lunar",
-            "--baseline",
-            d / "baseline",
-            "--out",
-            d / "r.npz",
-            "--metrics",
-            d / "m_roll.json",
-        ),
-        (
-            "make-queries",
-            "--task",
-            "lunar",
-            "--rollouts",
-            d / "r.npz",
-            "--out",
-            d / "q.parquet",
-            "--metrics",
-            d / "m_q.json",
-        ),
-        (
-            "label",
-            "make",
-            "--task",
-            "lunar",
-            "--rollouts",
-            d / "r.npz",
-            "--queries",
-            d / "q.parquet",
-            "--human",
-            d / "human",
-            "--out",
-            d / "labels",
-            "--metrics",
-            d / "m_l.json",
-        ),
-        (
-            "fit-reward",
-            "--task",
-            "lunar",
-            "--rollouts",
-            d / "r.npz",
-            "--queries",
-            d / "q.parquet",
-            "--labels",
-            d / "labels" / "labels.parquet",
-            "--out",
-            d / "rh.pt",
-            "--metrics",
-            d / "m_fit.json",
-        ),
-    ]
-    for args in steps:
-        res = run(*args, "--params", p)
-        assert res.exit_code == 0, (args[0], res.output)
-    return d
+from tests.stages.conftest import run
 
 
 def test_each_stage_writes_its_outputs_and_metrics(pipeline: Path) -> None:
     d = pipeline
-    assert (d / "baseline" / "policy.zip").exists()
+    assert (d / "baseline" / "policy.json").exists()
     assert (d / "baseline" / "reward_beta.pt").exists()
     for m in ("m_base", "m_roll", "m_q", "m_l", "m_fit"):
         assert json.loads((d / f"{m}.json").read_text())["wall_seconds"] >= 0
@@ -120,17 +26,15 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
     d, p = pipeline, pipeline / "params.yaml"
     params = yaml.safe_load(p.read_text())
     for o in params["omegas"]:
-        item = f"lunar/wH{o['human']}_s0"
+        item = f"lunar-{o}-0"
         res = run(
             "sweep",
             "--params",
             p,
             "--task",
             "lunar",
-            "--omega-beta",
-            o["beta"],
             "--omega-human",
-            o["human"],
+            o,
             "--seed",
             0,
             "--baseline",
@@ -157,10 +61,8 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
             p,
             "--task",
             "lunar",
-            "--omega-beta",
-            o["beta"],
             "--omega-human",
-            o["human"],
+            o,
             "--seed",
             0,
             "--policy",
@@ -173,16 +75,32 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
             d / "metrics" / "evaluate" / f"{item}.json",
             "--recording",
             d / "rec" / f"{item}.rrd",
+            "--filmstrip",
+            d / "media" / "evaluate" / f"{item}.png",
+            "--clip",
+            d / "media" / "evaluate" / f"{item}.mp4",
         )
         assert res.exit_code == 0, res.output
         ev = json.loads((d / "metrics" / "evaluate" / f"{item}.json").read_text())
-        assert ev["episodes"] == 2 and ev["omega_human"] == o["human"]
+        assert ev["episodes"] == 2 and ev["omega_human"] == o and ev["policy"] == "omega"
         assert (d / "rec" / f"{item}.rrd").stat().st_size > 0
+        assert (d / "media" / "evaluate" / f"{item}.png").stat().st_size > 0
+    res = run(  # pi_beta itself: Table I's baseline column
+        "evaluate", "--params", p, "--task", "lunar", "--seed", 0,
+        "--policy", d / "baseline", "--baseline", d / "baseline", "--reward", d / "rh.pt",
+        "--metrics", d / "metrics" / "evaluate_baseline" / "lunar-0.json",
+        "--recording", d / "rec" / "baseline" / "lunar-0.rrd",
+        "--filmstrip", d / "media" / "evaluate_baseline" / "lunar-0.png",
+        "--clip", d / "media" / "evaluate_baseline" / "lunar-0.mp4",
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    ev = json.loads((d / "metrics" / "evaluate_baseline" / "lunar-0.json").read_text())
+    assert ev["policy"] == "pi_beta" and "omega_human" not in ev
     (d / "plots" / "train_baseline").mkdir(parents=True)
-    shutil.copy(d / "bc.tsv", d / "plots" / "train_baseline" / "lunar.tsv")
+    shutil.copy(d / "bc.tsv", d / "plots" / "train_baseline" / "lunar-0.tsv")
     for stage, src in (("train_baseline", "m_base"), ("fit_reward", "m_fit"), ("label", "m_l")):
         (d / "metrics" / stage).mkdir(parents=True, exist_ok=True)
-        shutil.copy(d / f"{src}.json", d / "metrics" / stage / "lunar.json")
+        shutil.copy(d / f"{src}.json", d / "metrics" / stage / "lunar-0.json")
     res = run(
         "ztest",
         "--params",
@@ -208,8 +126,18 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
         f"{d}/metrics/{{stage}}/{{item}}.json",
         "--curve-pattern",
         f"{d}/plots/{{stage}}/{{item}}.tsv",
+        "--filmstrip-pattern",
+        f"{d}/media/{{stage}}/{{item}}.png",
+        "--clip-pattern",
+        f"{d}/media/{{stage}}/{{item}}.mp4",
+        "--checks",
+        d / "checks.json",
+        "--summary-pattern",
+        f"{d}/summary/{{task}}.json",
     )
     assert res.exit_code == 0, res.output
+    checks = json.loads((d / "checks.json").read_text())
+    assert "lunar" in checks and (d / "summary" / "lunar.json").is_file()
     html = (d / "index.html").read_text()
     assert "Table I" in html and "<svg" in html and "http" not in html.split("<svg")[0]
 
@@ -222,10 +150,8 @@ def test_bad_omega_is_one_clear_error(pipeline: Path) -> None:
         d / "params.yaml",
         "--task",
         "lunar",
-        "--omega-beta",
-        0.5,
         "--omega-human",
-        0.6,
+        1.5,
         "--seed",
         0,
         "--baseline",
@@ -246,7 +172,7 @@ def test_bad_omega_is_one_clear_error(pipeline: Path) -> None:
         d / "x.json",
     )
     assert res.exit_code == 2
-    assert "--omega-beta/--omega-human" in res.output and "must be 1" in res.output
+    assert "--omega-human = 1.5: must be in [0, 1]" in res.output, res.output
     assert not (d / "x").exists()
 
 
@@ -254,6 +180,8 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
     d = pipeline
     res = run(
         "make-queries",
+        "--seed",
+        0,
         "--params",
         d / "params.yaml",
         "--task",
@@ -271,6 +199,10 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
     res = run(
         "label",
         "make",
+        "--seed",
+        0,
+        "--labels-file",
+        "labels.parquet",
         "--params",
         bad,
         "--task",
@@ -303,8 +235,6 @@ def test_corrupt_model_file_leaves_outputs_untouched(pipeline: Path, tmp_path: P
         d / "params.yaml",
         "--task",
         "lunar",
-        "--omega-beta",
-        1.0,
         "--omega-human",
         0.0,
         "--seed",
@@ -334,8 +264,12 @@ def test_missing_input_file_fails_before_work(tmp_path: Path) -> None:
     res = run(
         "label",
         "make",
+        "--seed",
+        0,
+        "--labels-file",
+        "labels.parquet",
         "--params",
-        ROOT / "profiles" / "smoke.yaml",
+        ROOT / "params.yaml",
         "--task",
         "lunar",
         "--rollouts",
@@ -377,12 +311,16 @@ def test_human_answers_become_the_labels_and_are_compared(pipeline: Path, tmp_pa
     rows.append(dict(rows[1], AssignmentId="A-unk", **{"Input.query_id": 999}))
     pd.DataFrame(rows).to_csv(human / "Batch_1_batch_results.csv", index=False)
     params = yaml.safe_load((d / "params.yaml").read_text())
-    params["label"]["source"] = "human"
+    params["task"]["lunar"]["label_source"] = "human"
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     out = tmp_path / "labels"
     res = run(
         "label",
         "make",
+        "--seed",
+        0,
+        "--labels-file",
+        "labels.parquet",
         "--params",
         tmp_path / "params.yaml",
         "--task",
@@ -422,6 +360,10 @@ def test_human_answers_become_the_labels_and_are_compared(pipeline: Path, tmp_pa
     assert z["n"] == 10 and z["cant_tell"] == 4 and z["z"] is not None
     res = run(
         "fit-reward",
+        "--seed",
+        0,
+        "--baseline",
+        d / "baseline",
         "--params",
         tmp_path / "params.yaml",
         "--task",
@@ -444,11 +386,15 @@ def test_human_answers_become_the_labels_and_are_compared(pipeline: Path, tmp_pa
 def test_human_source_without_answers_is_one_clear_error(pipeline: Path, tmp_path: Path) -> None:
     d = pipeline
     params = yaml.safe_load((d / "params.yaml").read_text())
-    params["label"]["source"] = "human"
+    params["task"]["lunar"]["label_source"] = "human"
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
     res = run(
         "label",
         "make",
+        "--seed",
+        0,
+        "--labels-file",
+        "labels.parquet",
         "--params",
         tmp_path / "params.yaml",
         "--task",

@@ -1,0 +1,92 @@
+"""The learned-reward audit: would this reward teach the wrong thing? Seen before training on it.
+
+Two figures per learned reward (R^_beta or R^_H), from episodes of several policies:
+- its value on the absorbing state after each kind of ending (``crash``, ``success`` = landing /
+  reaching the goals, ``collision``...): with the fixed-horizon view PPO trains in, a positive
+  absorbing value pays for ending early, so a crash that scores above living on is a warning;
+- its rank agreement (Kendall tau) with the true reward it stands for, per policy and pooled,
+  over whole episodes in the same fixed-horizon view (so ending early counts as it does in PPO).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+from scipy.stats import kendalltau
+
+from prefpipe.data import Episode
+from prefpipe.tasks import Task
+from prefpipe.wrappers import RewardFn
+
+ENDINGS = ("success", "crash", "collision")
+"""Outcome keys of :meth:`Task.episode_stats` that name how a terminated episode ended."""
+
+
+def ending(task: Task, ep: Episode) -> str:
+    """How ``ep`` ended: one of :data:`ENDINGS`, ``other`` (terminated otherwise) or ``timeout``."""
+    if not ep.terminated:
+        return "timeout"
+    stats = task.episode_stats(ep.features, ep.env_reward, ep.terminated)
+    return next((k for k in ENDINGS if stats.get(k) == 1.0), "other")
+
+
+def fixed_horizon_return(fn: RewardFn, ep: Episode, horizon: int | None) -> float:
+    """Undiscounted return of ``fn`` over ``ep``; a terminated episode earns the absorbing
+    reward for every step left to the time limit (what PPO compares living on against)."""
+    total = float(fn(ep.obs, ep.act, ep.env_reward).sum())
+    if ep.terminated and horizon is not None and ep.terminal_obs is not None:
+        left = max(horizon - len(ep.env_reward), 0)
+        total += left * float(fn.absorbing(ep.terminal_obs[None])[0])
+    return total
+
+
+def audit_reward(
+    task: Task,
+    fn: RewardFn,
+    true_return: Callable[[Episode], float],
+    episodes: Mapping[str, Sequence[Episode]],
+    horizon: int | None,
+) -> dict[str, float | int | None]:
+    """Audit figures of the learned reward ``fn`` against ``true_return``.
+
+    Args:
+        episodes: held-out episodes per policy name (e.g. ``random``, ``pi_beta``,
+            ``pi_beta_noisy``).
+
+    Returns:
+        Flat keys: ``absorbing_<ending>`` (mean absorbing reward per step), ``live_reward``
+        (mean reward on real steps, for comparison), ``n_<ending>``, ``kendall_<policy>`` and
+        ``kendall_all`` (None where fewer than 3 episodes or no spread).
+    """
+    out: dict[str, float | int | None] = {}
+    by_end: dict[str, list[float]] = {}
+    live: list[np.ndarray] = []
+    learned: dict[str, list[float]] = {}
+    truth: dict[str, list[float]] = {}
+    for policy, eps in episodes.items():
+        for ep in eps:
+            live.append(fn(ep.obs, ep.act, ep.env_reward))
+            kind = ending(task, ep)
+            if ep.terminated and ep.terminal_obs is not None:
+                by_end.setdefault(kind, []).append(float(fn.absorbing(ep.terminal_obs[None])[0]))
+            learned.setdefault(policy, []).append(fixed_horizon_return(fn, ep, horizon))
+            truth.setdefault(policy, []).append(true_return(ep))
+    if live:
+        out["live_reward"] = float(np.concatenate(live).mean())
+    for kind, values in sorted(by_end.items()):
+        out[f"absorbing_{kind}"] = float(np.mean(values))
+        out[f"n_{kind}"] = len(values)
+    for policy in learned:
+        out[f"kendall_{policy}"] = _tau(learned[policy], truth[policy])
+    out["kendall_all"] = _tau(
+        [v for p in learned for v in learned[p]], [v for p in truth for v in truth[p]]
+    )
+    return out
+
+
+def _tau(a: Sequence[float], b: Sequence[float]) -> float | None:
+    if len(a) < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
+        return None
+    tau = kendalltau(a, b).statistic
+    return None if not np.isfinite(tau) else float(tau)

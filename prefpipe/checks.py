@@ -1,0 +1,368 @@
+"""The method's five acceptance checks per task, computed from the stages' metrics dicts.
+
+Each check returns ``{"pass": True | False | None, "rule": ..., <the numbers behind it>}``;
+``None`` means it could not be decided (an input not run, fewer than 2 seeds for an interval,
+no thresholds for a plug-in task) and ``"why"`` says so. ``n`` is the number of seeds; paired
+differences are taken per seed. The thresholds are in :data:`THRESHOLDS`, one row per task.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from scipy import stats
+
+Metrics = Mapping[str, Any]
+Check = dict[str, Any]
+
+# Paper Table I (Marta et al., ICRA 2023): the metric of each policy, keyed by Omega_H; the
+# paper's "Baseline" column is Omega = (1, 0). Lunar in % of steps approaching from the right,
+# Hopper in m of mean torso height, social navigation as the normalized SFM force intensity.
+PAPER_TABLE_I: dict[str, dict[float, float]] = {
+    "lunar": {0.0: 54.6, 0.25: 73.8, 0.5: 80.0, 0.75: 79.1, 1.0: 81.6},
+    "hopper": {0.0: 0.97, 0.25: 1.1, 0.5: 1.13, 0.75: 1.11, 1.0: 1.16},
+    "social_nav": {0.0: 0.37, 0.25: 0.42, 0.5: 0.45, 0.75: 0.45, 1.0: 0.51},
+}
+# Paper Table II (social navigation, Omega_H = 1): "Rwd." is the paper's average reward, whose
+# scale differs from our episode return; "Metric" as in Table I.
+PAPER_TABLE_II: dict[str, dict[str, dict[str, float]]] = {
+    "social_nav": {
+        "pi_beta": {"env_return": 1.6, "metric": 0.37},
+        "synthetic": {"env_return": 1.26, "metric": 0.51},
+        "real": {"env_return": 1.39, "metric": 0.47},
+    }
+}
+
+Kind = Literal["min", "max", "min_vs_base", "max_vs_base", "min_ratio"]
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One bound on an evaluation key (``<key>`` of evaluate's JSON, a mean over episodes).
+
+    ``min`` / ``max``: value >= / <= ``limit``. ``min_vs_base`` / ``max_vs_base``: value >= base -
+    ``limit`` / <= base + ``limit``, base being pi_beta's. ``min_ratio``: value >= ``limit`` x
+    base, written base - (1 - limit) |base| so that a negative base still asks for "not much
+    worse".
+    """
+
+    key: str
+    kind: Kind
+    limit: float
+
+    def bound(self, base: float | None) -> float:
+        if self.kind in ("min", "max"):
+            return self.limit
+        if base is None:
+            raise ValueError(f"{self.key}: a bound relative to pi_beta needs pi_beta's value")
+        if self.kind == "min_vs_base":
+            return base - self.limit
+        if self.kind == "max_vs_base":
+            return base + self.limit
+        return base - (1 - self.limit) * abs(base)
+
+    def ok(self, value: float, base: float | None) -> bool:
+        b = self.bound(base)
+        return value <= b if self.kind.startswith("max") else value >= b
+
+
+@dataclass(frozen=True)
+class TaskThresholds:
+    """The acceptance thresholds of one task (rates are fractions: 10 points is 0.10)."""
+
+    effect_abs: float | None = None
+    """(1) mean D >= this, in the metric's units."""
+    effect_rel: float | None = None
+    """(1) mean D >= this x the mean metric at Omega_H = 0."""
+    kept: tuple[Bound, ...] = ()
+    """(3) bounds at every Omega, against pi_beta."""
+    competent: tuple[Bound, ...] = ()
+    """(5) bounds on pi_beta's own evaluation."""
+    baseline_reward: str | None = None
+    """(5) the reward pi_beta must be trained on (``estimated``: R^_beta), if any."""
+    max_baseline_queries: int | None = None
+    """(5) most oracle queries pi_beta's R^_beta may use."""
+
+
+# Effect thresholds are half the paper's gain from Omega_H = 0 to 1 (Table I): lunar
+# (81.6 - 54.6) / 2 = 13.5 points; hopper (1.16 / 0.97 - 1) / 2 = 9.8%; social_nav
+# (0.51 / 0.37 - 1) / 2 = 18.9%. tests/test_checks.py recomputes them from PAPER_TABLE_I.
+THRESHOLDS: dict[str, TaskThresholds] = {
+    "lunar": TaskThresholds(
+        effect_abs=13.5,
+        kept=(
+            Bound("success_mean", "min_vs_base", 0.10),
+            Bound("crash_mean", "max", 0.10),
+            Bound("timeout_mean", "max", 0.10),
+            Bound("env_return_mean", "min_ratio", 0.8),
+        ),
+        competent=(Bound("success_mean", "min", 0.90), Bound("env_return_mean", "min", 200.0)),
+        baseline_reward="estimated",
+        max_baseline_queries=1400,
+    ),
+    "hopper": TaskThresholds(
+        effect_rel=0.098,
+        kept=(Bound("crash_mean", "max_vs_base", 0.10), Bound("env_return_mean", "min_ratio", 0.8)),
+        competent=(Bound("env_return_mean", "min", 1000.0), Bound("crash_mean", "max", 0.10)),
+    ),
+    "social_nav": TaskThresholds(
+        effect_rel=0.189,
+        kept=(
+            Bound("success_mean", "min_vs_base", 0.10),
+            Bound("collision_mean", "max_vs_base", 0.05),
+            Bound("env_return_mean", "min_ratio", 0.75),
+        ),
+        competent=(Bound("success_mean", "min", 0.80),),
+    ),
+}
+SPEARMAN_MIN = 0.8
+"""(2) Spearman correlation of Omega_H with the mean metric."""
+ORACLE_DROP_MAX = 0.2
+"""(4) largest relative drop of the true R_H return from Omega_H = 0 to Omega_H = 1."""
+LEVEL = 0.95
+
+
+@dataclass(frozen=True)
+class Interval:
+    """Mean and two-sided t-interval of ``n`` values (``low``/``high`` None when n < 2)."""
+
+    mean: float
+    n: int
+    low: float | None
+    high: float | None
+
+
+def t_interval(values: Sequence[float], level: float = LEVEL) -> Interval:
+    """Mean +- t_{(1+level)/2, n-1} s / sqrt(n), s the sample standard deviation (ddof 1)."""
+    x = np.asarray(values, dtype=float)
+    if len(x) == 0:
+        raise ValueError("t_interval of no values")
+    mean = float(x.mean())
+    if len(x) < 2:
+        return Interval(mean, 1, None, None)
+    half = float(stats.t.ppf((1 + level) / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+    return Interval(mean, len(x), mean - half, mean + half)
+
+
+@dataclass(frozen=True)
+class TaskMetrics:
+    """One task's metrics dicts, per seed (None where the item has not run)."""
+
+    task: str
+    seeds: tuple[int, ...]
+    evaluate: Mapping[float, Sequence[Metrics | None]]
+    """Omega_H -> evaluate's JSON per seed."""
+    baseline: Sequence[Metrics | None]
+    """evaluate_baseline's JSON (pi_beta) per seed."""
+    train_baseline: Sequence[Metrics | None]
+    preference_weight: float
+    """w in R_H = R_beta + w R_p (to recover R_p's return where evaluate did not write it)."""
+
+
+def preference_return(m: Metrics, weight: float) -> float | None:
+    """Mean true R_p return: evaluate's ``preference_return_mean``, or (R_H - R_beta) / w."""
+    if m.get("preference_return_mean") is not None:
+        return float(m["preference_return_mean"])
+    if weight and m.get("oracle_return_mean") is not None and m.get("env_return_mean") is not None:
+        return (float(m["oracle_return_mean"]) - float(m["env_return_mean"])) / weight
+    return None
+
+
+class _Undecided(Exception):
+    """A check cannot be decided; its message says why."""
+
+
+def _value(m: Metrics | None, key: str, what: str, weight: float = 0.0) -> float:
+    if m is None:
+        raise _Undecided(f"not run: {what}")
+    v = preference_return(m, weight) if key == "preference_return_mean" else m.get(key)
+    if v is None or not math.isfinite(float(v)):
+        raise _Undecided(f"{what} has no {key}")
+    return float(v)
+
+
+def _per_seed(m: TaskMetrics, key: str, h: float | None) -> list[float]:
+    """``key`` per seed from evaluate at Omega_H ``h`` (None: evaluate_baseline, pi_beta)."""
+    if h is None:
+        rows, stage = m.baseline, "evaluate_baseline"
+    elif h in m.evaluate:
+        rows, stage = m.evaluate[h], "evaluate"
+    else:
+        raise _Undecided(f"Omega_H = {h} is not in params omegas")
+    mid = "" if h is None else f"-{h}"
+    return [
+        _value(r, key, f"{stage} {m.task}{mid}-{s}", m.preference_weight)
+        for s, r in zip(m.seeds, rows, strict=True)
+    ]
+
+
+def _thresholds(m: TaskMetrics) -> TaskThresholds:
+    if m.task not in THRESHOLDS:
+        raise _Undecided(f"no thresholds for task {m.task!r} in prefpipe.checks.THRESHOLDS")
+    return THRESHOLDS[m.task]
+
+
+def _mean(m: TaskMetrics, key: str, h: float | None) -> float:
+    return float(np.mean(_per_seed(m, key, h)))
+
+
+def _interval_dict(iv: Interval) -> dict[str, Any]:
+    return {"n": iv.n, "mean": iv.mean, "ci_low": iv.low, "ci_high": iv.high}
+
+
+def _paired(m: TaskMetrics, key: str) -> Interval:
+    hi, lo = _per_seed(m, key, 1.0), _per_seed(m, key, 0.0)
+    if len(m.seeds) < 2:
+        raise _Undecided(f"{len(m.seeds)} seed: a 95% interval needs at least 2")
+    return t_interval([a - b for a, b in zip(hi, lo, strict=True)])
+
+
+def check_effect(m: TaskMetrics) -> Check:
+    """(1) D = metric(Omega_H = 1) - metric(Omega_H = 0) per seed: interval above 0, and mean D
+    at least half the paper's gain."""
+    th = _thresholds(m)
+    d = _paired(m, "metric")
+    base = _mean(m, "metric", 0.0)
+    need = th.effect_abs if th.effect_abs is not None else (th.effect_rel or 0.0) * abs(base)
+    ok = d.low is not None and d.low > 0 and d.mean >= need
+    rule = "95% t-interval of D above 0 and mean D >= " + (
+        f"{th.effect_abs:g}" if th.effect_abs is not None else f"{th.effect_rel:.1%} x metric(0)"
+    )
+    return {"pass": ok, "rule": rule, **_interval_dict(d), "required_mean": need}
+
+
+def check_shape(m: TaskMetrics) -> Check:
+    """(2) Every Omega_H > 0 has mean metric >= Omega_H = 0's; Spearman(Omega_H, mean) >= 0.8."""
+    hs = sorted(m.evaluate)
+    if 0.0 not in m.evaluate or len(hs) < 2:
+        raise _Undecided("needs Omega_H = 0 and at least one other Omega in params")
+    means = {h: _mean(m, "metric", h) for h in hs}
+    below = [h for h in hs if h > 0 and means[h] < means[0.0]]
+    ys = [means[h] for h in hs]
+    # a constant series has no rank correlation (scipy warns and gives nan)
+    rho = float(stats.spearmanr(hs, ys).statistic) if np.ptp(ys) > 0 else math.nan
+    ok = not below and math.isfinite(rho) and rho >= SPEARMAN_MIN - 1e-9  # ranks: float noise
+    return {
+        "pass": ok,
+        "rule": "mean metric(Omega_H) >= metric(0) for all Omega_H > 0; "
+        f"Spearman >= {SPEARMAN_MIN}",
+        "means": {str(h): means[h] for h in hs},
+        "below_omega0": [str(h) for h in below],
+        "spearman": rho if math.isfinite(rho) else None,
+    }
+
+
+def check_baseline_kept(m: TaskMetrics) -> Check:
+    """(3) At every Omega, the task's outcome rates and env return stay near pi_beta's."""
+    th = _thresholds(m)
+    base = {b.key: _mean(m, b.key, None) for b in th.kept}
+    per: dict[str, dict[str, Any]] = {}
+    failures = []
+    for h in sorted(m.evaluate):
+        per[str(h)] = {}
+        for b in th.kept:
+            v = _mean(m, b.key, h)
+            ok = b.ok(v, base[b.key])
+            per[str(h)][b.key] = {"value": v, "bound": b.bound(base[b.key]), "ok": ok}
+            if not ok:
+                failures.append(f"Omega_H={h}: {b.key} {v:.3g} vs bound {b.bound(base[b.key]):.3g}")
+    rule = "; ".join(_bound_text(b) for b in th.kept)
+    return {
+        "pass": not failures,
+        "rule": rule,
+        "pi_beta": base,
+        "per_omega": per,
+        "failures": failures,
+    }
+
+
+def _bound_text(b: Bound) -> str:
+    return {
+        "min": f"{b.key} >= {b.limit:g}",
+        "max": f"{b.key} <= {b.limit:g}",
+        "min_vs_base": f"{b.key} >= pi_beta - {b.limit:g}",
+        "max_vs_base": f"{b.key} <= pi_beta + {b.limit:g}",
+        "min_ratio": f"{b.key} >= {b.limit:g} x pi_beta",
+    }[b.kind]
+
+
+def check_preference_moved(m: TaskMetrics) -> Check:
+    """(4) The true R_p return rises from Omega_H = 0 to 1 (paired, interval above 0), and the
+    true R_H (oracle) return drops by at most 20%."""
+    d = _paired(m, "preference_return_mean")
+    r0 = _mean(m, "oracle_return_mean", 0.0)
+    r1 = _mean(m, "oracle_return_mean", 1.0)
+    floor = r0 - ORACLE_DROP_MAX * abs(r0)
+    ok = d.low is not None and d.low > 0 and r1 >= floor
+    return {
+        "pass": ok,
+        "rule": "95% t-interval of the paired R_p return difference above 0; "
+        f"R_H return(1) >= R_H return(0) - {ORACLE_DROP_MAX:.0%}",
+        "preference_return_diff": _interval_dict(d),
+        "oracle_return_omega0": r0,
+        "oracle_return_omega1": r1,
+        "oracle_return_floor": floor,
+    }
+
+
+def check_competent_baseline(m: TaskMetrics) -> Check:
+    """(5) pi_beta does its task: the paper's bar per task (lunar: on R^_beta, few queries)."""
+    th = _thresholds(m)
+    rewards = sorted({str(t.get("reward")) for t in m.train_baseline if t is not None})
+    if th.baseline_reward is not None or th.max_baseline_queries is not None:
+        if any(t is None for t in m.train_baseline):
+            raise _Undecided("not run: train_baseline (some seed)")
+    if th.baseline_reward is not None and rewards != [th.baseline_reward]:
+        raise _Undecided(
+            f"pi_beta was trained on reward {rewards}; this check is about "
+            f"{th.baseline_reward!r} (task.{m.task}.baseline_reward)"
+        )
+    values = {b.key: _mean(m, b.key, None) for b in th.competent}
+    failures = [
+        f"{b.key} {values[b.key]:.3g}" for b in th.competent if not b.ok(values[b.key], None)
+    ]
+    out: dict[str, Any] = {"values": values}
+    if th.max_baseline_queries is not None:
+        queries = max(_queries(t) for t in m.train_baseline if t is not None)
+        out["queries"] = queries
+        if queries > th.max_baseline_queries:
+            failures.append(f"queries {queries} > {th.max_baseline_queries}")
+    rules = [_bound_text(b) for b in th.competent]
+    if th.max_baseline_queries is not None:
+        rules.append(f"oracle queries <= {th.max_baseline_queries}")
+    return {"pass": not failures, "rule": "; ".join(rules), **out, "failures": failures}
+
+
+def _queries(train_baseline: Metrics) -> int:
+    rm = train_baseline.get("reward_model") or {}
+    q = rm.get("queries", train_baseline.get("queries"))
+    if q is None:
+        raise _Undecided("train_baseline metrics have no reward_model.queries")
+    return int(q)
+
+
+CHECKS: dict[str, Callable[[TaskMetrics], Check]] = {
+    "effect": check_effect,
+    "shape": check_shape,
+    "baseline_kept": check_baseline_kept,
+    "preference_moved": check_preference_moved,
+    "competent_baseline": check_competent_baseline,
+}
+"""The five checks, in the order the report shows them."""
+
+
+def run_check(name: str, m: TaskMetrics) -> Check:
+    """One check; an undecidable one gives ``{"pass": None, "why": ...}``."""
+    try:
+        return CHECKS[name](m)
+    except _Undecided as why:
+        return {"pass": None, "why": str(why)}
+
+
+def run_checks(m: TaskMetrics) -> dict[str, Check]:
+    """All five checks of one task, by name."""
+    return {name: run_check(name, m) for name in CHECKS}

@@ -1,0 +1,92 @@
+"""Step 7 (evaluate): fixed-seed episodes of one policy; true, oracle and learned returns."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from prefpipe.config import Params
+from prefpipe.data import Episode
+from prefpipe.filmstrip import render_filmstrip
+from prefpipe.pipeline.items import SweepItem
+from prefpipe.pipeline.models import baseline_reward_fn, horizon, load_reward
+from prefpipe.pipeline.rollouts import run_policy
+from prefpipe.recording import record_episodes
+from prefpipe.tasks import get_task
+from prefpipe.wrappers import LearnedReward, RewardFn, episode_returns
+
+
+def evaluate_policy(
+    params: Params,
+    item: SweepItem,
+    policy_dir: Path,
+    baseline_dir: Path,
+    reward_human: Path,
+    recording_path: Path | None,
+    filmstrip_path: Path | None = None,
+    clip_path: Path | None = None,
+) -> dict[str, Any]:
+    """Step 7: fixed-seed episodes; true, oracle and learned returns, the metric, outcomes.
+
+    ``item.omega`` None evaluates pi_beta itself (``policy_dir`` is then the baseline folder).
+    The first episode also becomes a filmstrip (every ``filmstrip_every``-th frame) and a clip.
+    """
+    task = get_task(item.task)
+    cfg = params.task_config(item.task)
+    ev = params.evaluate
+    eps = run_policy(task, cfg, policy_dir, ev.episodes, ev.seed, ev.deterministic)
+    # The Pareto view needs one yardstick for every policy: the fit_reward stage's R^_H (each
+    # sweep item refits its own copy online, which would make J_H incomparable across Omegas).
+    r_human = LearnedReward(load_reward(reward_human, params, item.task))
+    r_beta = baseline_reward_fn(params, item.task, baseline_dir)
+    limit = horizon(task, cfg)
+    per_ep = []
+    learned: list[dict[str, np.ndarray]] = []
+    for ep in eps:
+        row = episode_returns(task, ep, cfg.preference_weight)
+        series = {}
+        for name, fn in (("learned_human", r_human), ("learned_baseline", r_beta)):
+            series[f"{name}_reward"] = fn(ep.obs, ep.act, ep.env_reward)
+            row[f"{name}_return"] = learned_return(fn, ep, limit)
+        learned.append(series)
+        per_ep.append(row)
+    df = pd.DataFrame(per_ep)
+    result: dict[str, Any] = {f"{c}_mean": float(df[c].mean()) for c in df.columns}
+    result.update(
+        {f"{c}_std": float(df[c].std(ddof=0)) for c in ("env_return", "oracle_return", "metric")}
+    )
+    # The metric pooled over all evaluation steps, as the paper's ratio of time steps.
+    result["metric"] = task.metric(np.concatenate([ep.features for ep in eps]))
+    result["episodes"] = len(eps)
+    result["seed"] = item.seed
+    result["policy"] = "pi_beta" if item.omega is None else "omega"
+    if item.omega is not None:
+        result["omega_beta"], result["omega_human"] = item.omega.beta, item.omega.human
+    if filmstrip_path is not None and clip_path is not None:  # the paper's Figs. 4-5
+        render_filmstrip(
+            task, eps[0], ev.seed, cfg.env_kwargs, cfg.filmstrip_every, filmstrip_path, clip_path
+        )
+    if recording_path is not None:  # every evaluated episode, replayed into a full scene
+        record_episodes(
+            task,
+            eps,
+            recording_path,
+            item.name,
+            learned,
+            env_seeds=[ev.seed + i for i in range(len(eps))],
+            env_kwargs=cfg.env_kwargs,
+        )
+    return result
+
+
+def learned_return(fn: RewardFn, ep: Episode, horizon: int | None) -> float:
+    """Undiscounted return of a learned reward over an episode in the fixed-horizon view: a
+    terminated episode earns the absorbing reward for every step left to the time limit."""
+    total = float(fn(ep.obs, ep.act, ep.env_reward).sum())
+    if ep.terminated and horizon is not None and ep.terminal_obs is not None:
+        left = max(horizon - len(ep.env_reward), 0)
+        total += left * float(fn.absorbing(ep.terminal_obs[None])[0])
+    return total

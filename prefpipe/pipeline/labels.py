@@ -1,0 +1,97 @@
+"""Step 4 (label): the labels the reward model learns from, and everything to compare them."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from prefpipe.config import Params
+from prefpipe.data import DataError, Rollouts, query_segments, write_table
+from prefpipe.human.batch import answer_files
+from prefpipe.human.mturk import import_answers
+from prefpipe.io import atomic_path
+from prefpipe.pipeline.items import label_source
+from prefpipe.pipeline.oracles import oracle_for
+from prefpipe.pipeline.queries import load_queries
+from prefpipe.tasks import get_task
+
+
+def label_queries(
+    params: Params,
+    task_name: str,
+    seed: int,
+    rollouts_path: Path,
+    queries_path: Path,
+    human_dir: Path,
+    out_dir: Path,
+    labels_file: str,
+) -> dict[str, Any]:
+    """Step 4: the labels the reward model learns from, and everything to compare them.
+
+    Writes into ``out_dir``: ``oracle.parquet`` (the synthetic oracle R_H = R_beta + w R_p with
+    its error rate and ties), ``heuristic.parquet`` (the same oracle without errors: what people
+    are compared with), ``human.parquet`` and ``answers.parquet`` (answers imported from every
+    file in ``human_dir``, aggregated per query), ``rejects.csv`` (every input row that was not
+    accepted, with its file, line and reason), and ``labels_file``: the oracle's or the humans'
+    labels, as the task's ``label_source`` says. People label the queries of one run seed,
+    ``human.seed``: the other seeds' queries are other segments, so they keep the oracle.
+    """
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    rollouts = Rollouts.load(rollouts_path)
+    queries = load_queries(queries_path)
+    a, b = query_segments(rollouts, queries, cfg.segment_length)
+    oracle = oracle_for(task, params, baseline=False)
+    label_seed = params.label.seed + seed
+    noisy = oracle.label(a, b, np.random.default_rng(label_seed))
+    clean = replace(oracle, error_rate=0.0).label(a, b, np.random.default_rng(label_seed))
+
+    def table(labels: np.ndarray, source: str) -> pd.DataFrame:
+        return pd.DataFrame(
+            {
+                "query_id": queries["query_id"],
+                "pref_a": labels[:, 0],
+                "pref_b": labels[:, 1],
+                "source": source,
+                "return_a": oracle.returns(a),
+                "return_b": oracle.returns(b),
+            }
+        )
+
+    studied = seed == params.human.seed
+    files = answer_files(human_dir) if studied else []  # a file it will not read is an error
+    imported = import_answers(files, queries, task_name, params.human.aggregate)
+    human = imported.labels
+    source = label_source(params, task_name, seed)
+    if source == "human":
+        if human.empty:
+            raise DataError(
+                f"{human_dir}: task.{task_name}.label_source is 'human' but no accepted answer "
+                f"was found in {len(files)} file(s); see the rejects file, or import MTurk batch "
+                "results here"
+            )
+        used = human[["query_id", "pref_a", "pref_b"]].assign(source="human")
+    else:
+        used = table(noisy, "oracle")
+    with atomic_path(out_dir) as tmp:
+        tmp.mkdir()
+        write_table(table(noisy, "oracle"), tmp / "oracle.parquet")
+        write_table(table(clean, "heuristic"), tmp / "heuristic.parquet")
+        write_table(human, tmp / "human.parquet")
+        write_table(imported.answers, tmp / "answers.parquet")
+        imported.rejects.to_csv(tmp / "rejects.csv", index=False)
+        write_table(used, tmp / labels_file)
+    return {
+        "labels": len(used),
+        "source": source,
+        "ties": int((used["pref_a"] == 0.5).sum()),
+        "human_files": len(files),
+        "human_rows": imported.n_rows,
+        "human_accepted": len(imported.answers),
+        "human_rejected": len(imported.rejects),
+        "human_queries": len(human),
+    }

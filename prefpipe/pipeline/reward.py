@@ -1,0 +1,115 @@
+"""Step 5 (fit_reward): R^_H, an ensemble of tanh MLPs fitted with the Bradley-Terry loss."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from prefpipe.audit import audit_reward
+from prefpipe.config import Params
+from prefpipe.data import Rollouts, query_segments
+from prefpipe.pipeline.models import baseline_reward_fn, horizon, new_model
+from prefpipe.pipeline.queries import load_labelled
+from prefpipe.pipeline.rollouts import run_policy
+from prefpipe.reward_model import RewardEnsemble, fit_reward_model
+from prefpipe.tasks import get_task
+from prefpipe.wrappers import LearnedReward, RewardFn, episode_returns
+
+
+def fit_human_reward(
+    params: Params,
+    task_name: str,
+    seed: int,
+    rollouts_path: Path,
+    queries_path: Path,
+    labels_path: Path,
+    baseline_dir: Path,
+    out_path: Path,
+) -> dict[str, Any]:
+    """Step 5: R^_H, an ensemble of tanh MLPs fitted with the Bradley-Terry loss (initialised
+    and shuffled with ``reward_model.seed + seed``)."""
+    torch.set_num_threads(1)  # measured fastest on 2 cores for these small nets
+    cfg = params.task_config(task_name)
+    rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
+    a, b = query_segments(rollouts, joined, cfg.segment_length)
+    labels = joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32)
+    fit_seed = params.reward_model.seed + seed
+    model = new_model(params, rollouts.input_dim, fit_seed)
+    res = fit_reward_model(
+        model,
+        a,
+        b,
+        labels,
+        params.reward_model,
+        np.random.default_rng(fit_seed),
+        epochs=params.reward_model.epochs,
+    )
+    audit = audit_rewards(params, task_name, seed, baseline_dir, LearnedReward(model))
+    model.save(out_path, meta={"task": task_name, "kind": "human", "queries": len(labels)})
+    return {
+        "queries": len(labels),
+        "train_accuracy": res.train_accuracy,
+        "val_accuracy": res.val_accuracy,
+        "n_val": res.n_val,
+        "train_loss": res.train_loss,
+        **reward_sign_stats(model, rollouts),
+        **audit,
+    }
+
+
+def audit_rewards(
+    params: Params, task_name: str, seed: int, baseline_dir: Path, r_human: RewardFn
+) -> dict[str, Any]:
+    """The audit (:mod:`prefpipe.audit`) of R^_H against the oracle's R_H and of R^_beta
+    against the env reward, on held-out episodes of a random policy, pi_beta and pi_beta with
+    sampled actions (which ends in crashes and falls more often)."""
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    a = params.audit
+    start = a.seed + 1000 * seed
+    episodes = {
+        "random": run_policy(task, cfg, None, a.episodes, start, deterministic=False),
+        "pi_beta": run_policy(task, cfg, baseline_dir, a.episodes, start, deterministic=True),
+        "pi_beta_sampled": run_policy(
+            task, cfg, baseline_dir, a.episodes, start, deterministic=False
+        ),
+    }
+    limit = horizon(task, cfg)
+    human = audit_reward(
+        task,
+        r_human,
+        lambda ep: episode_returns(task, ep, cfg.preference_weight)["oracle_return"],
+        episodes,
+        limit,
+    )
+    beta = audit_reward(
+        task,
+        baseline_reward_fn(params, task_name, baseline_dir),
+        lambda ep: float(ep.env_reward.sum()),
+        episodes,
+        limit,
+    )
+    return {
+        **{f"audit_human_{k}": v for k, v in human.items()},
+        **{f"audit_beta_{k}": v for k, v in beta.items()},
+    }
+
+
+def reward_sign_stats(model: RewardEnsemble, rollouts: Rollouts) -> dict[str, float]:
+    """How a learned reward would pay living on vs. ending an episode.
+
+    The per-step mean of R^ on real steps against its mean on the absorbing states of the
+    terminated episodes: PPO compares living on (the first) with ending the episode and earning
+    the second until the time limit.
+    """
+    fn = LearnedReward(model)
+    r = fn(rollouts.obs, rollouts.act, rollouts.env_reward)
+    out = {"reward_mean": float(r.mean()), "reward_positive_share": float((r > 0).mean())}
+    if rollouts.terminated.any():
+        out["absorbing_reward_mean"] = float(
+            fn.absorbing(rollouts.terminal_obs[rollouts.terminated]).mean()
+        )
+    return out

@@ -1,0 +1,93 @@
+"""Step 6 (sweep): one Omega policy, PPO bootstrapped from pi_beta on the scalarized reward."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from prefpipe.config import Params, ParamsError
+from prefpipe.data import query_segments
+from prefpipe.io import atomic_path, write_tsv
+from prefpipe.pipeline.curves import curve_rows, tail_stats
+from prefpipe.pipeline.items import SweepItem, label_source
+from prefpipe.pipeline.models import baseline_reward_fn, load_reward
+from prefpipe.pipeline.oracles import oracle_for
+from prefpipe.pipeline.queries import load_labelled
+from prefpipe.policy_io import load_policy, save_policy
+from prefpipe.tasks import get_task
+from prefpipe.training import (
+    PreferenceLearner,
+    make_venv,
+    seed_envs,
+    set_single_thread,
+    train_with_preferences,
+)
+from prefpipe.wrappers import LearnedReward, Scalarized
+
+REWARD_HUMAN_FILE = "reward_human.pt"
+"""In a sweep folder: this item's own copy of R^_H, refitted online."""
+
+
+def train_sweep_policy(
+    params: Params,
+    item: SweepItem,
+    baseline_dir: Path,
+    reward_human: Path,
+    rollouts_path: Path,
+    queries_path: Path,
+    labels_path: Path,
+    out_dir: Path,
+    curve_path: Path,
+    progress: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Step 6: PPO bootstrapped from pi_beta on Omega_beta R^_beta + Omega_H R^_H.
+
+    With the synthetic oracle and Omega_H > 0, new queries are cut from this policy's own
+    rollouts and R^_H is refitted as it trains (``sweep.online``).
+    """
+    omega = item.omega
+    if omega is None:
+        raise ParamsError(f"sweep {item.name}: needs an Omega (--omega-human)")
+    set_single_thread()
+    task = get_task(item.task)
+    cfg = params.task_config(item.task)
+    rng = np.random.default_rng([item.seed, round(omega.human * 1e6)])
+    r_human = load_reward(reward_human, params, item.task)
+    baseline_fn = baseline_reward_fn(params, item.task, baseline_dir)
+    reward_fn = Scalarized(omega.beta, omega.human, baseline_fn, LearnedReward(r_human))
+    venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
+    model = load_policy(baseline_dir, venv)
+    model.reward_fn, model.recorder = reward_fn, rec
+    model.set_random_seed(item.seed)
+    seed_envs(venv, item.seed)
+    learner = None
+    online = params.sweep.online
+    if (
+        label_source(params, item.task, item.seed) == "oracle"
+        and online.enabled
+        and omega.human > 0
+    ):
+        learner = PreferenceLearner(
+            r_human,
+            oracle_for(task, params, baseline=False),
+            params.reward_model,
+            cfg.segment_length,
+        )
+        rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
+        a, b = query_segments(rollouts, joined, cfg.segment_length)
+        learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
+    start_steps = model.num_timesteps
+    timing = train_with_preferences(model, rec, cfg.sweep_steps, learner, online, rng, progress)
+    with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
+        save_policy(model, venv, tmp)
+        r_human.save(tmp / REWARD_HUMAN_FILE, meta={"task": item.task, "kind": "human"})
+    write_tsv(curve_rows(rec.curve), curve_path)
+    return {
+        "steps": int(model.num_timesteps - start_steps),
+        **timing,
+        **tail_stats(rec.curve),
+        "queries": learner.n_queries if learner else 0,
+    }

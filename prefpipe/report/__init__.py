@@ -1,0 +1,167 @@
+"""The HTML report: Table I / II per task, the acceptance checks, the learned-reward audit,
+learning curves and Pareto views, filmstrips and clips, and a reproducibility footer.
+
+One self-contained file: plots are inline SVG, filmstrips and clips are data URIs, and no
+script, style or font is fetched, so the page works offline and from a copied ``reports/``.
+Inputs that have not run are named in place ("not run"), never replaced by a number.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jinja2
+
+from prefpipe.checks import run_checks
+from prefpipe.config import Params
+from prefpipe.io import atomic_path
+from prefpipe.report.footer import footer, timings
+from prefpipe.report.inputs import ReportPaths, TaskInputs, load_task, omega_item, seed_item
+from prefpipe.report.plots import task_plots
+from prefpipe.report.tables import audit, human_seeds, summary, table_one, table_two
+from prefpipe.tasks import get_task
+
+__all__ = ["ReportPaths", "ReportResult", "build_report"]
+
+TEMPLATE = Path(__file__).parent.parent / "templates" / "report.html.j2"
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    """What the report stage writes besides the HTML page."""
+
+    metrics: dict[str, Any]
+    """The stage's own metrics (a few counts)."""
+    checks: dict[str, dict[str, Any]]
+    """task -> check name -> ``{"pass": ..., ...}`` (``reports/metrics/checks.json``)."""
+    summaries: dict[str, dict[str, Any]]
+    """task -> its compact summary (``reports/metrics/summary/<task>.json``)."""
+
+
+def _data_uri(path: Path, mime: str) -> str | None:
+    if not path.is_file():
+        return None
+    return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def _media(params: Params, paths: ReportPaths, task: str, omegas: list[float]) -> dict[str, Any]:
+    """pi_beta's and the top Omega_H policy's filmstrips and clips, from the first seed."""
+    seed, top = params.seeds[0], max(omegas)
+    out = []
+    for label, stage, item in (
+        (f"Ω<sub>H</sub> = {top:g}", "evaluate", omega_item(task, top, seed)),
+        ("π<sub>β</sub>", "evaluate_baseline", seed_item(task, seed)),
+    ):
+        strip, clip = paths.filmstrip_of(stage, item), paths.clip_of(stage, item)
+        out.append(
+            {
+                "label": label,
+                "strip": _data_uri(strip, "image/png"),
+                "clip": _data_uri(clip, "video/mp4"),
+                "strip_path": str(strip),
+                "clip_path": str(clip),
+            }
+        )
+    return {"seed": seed, "top": top, "rows": out}
+
+
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:,.{digits}f}" if abs(v) < 1e5 else f"{v:,.0f}"
+    if isinstance(v, dict):
+        return ", ".join(f"{k}: {_fmt(x, digits)}" for k, x in v.items())
+    if isinstance(v, list):
+        return ", ".join(_fmt(x, digits) for x in v) or "none"
+    return str(v)
+
+
+def _task_context(params: Params, paths: ReportPaths, inp: TaskInputs) -> dict[str, Any]:
+    task = get_task(inp.task)
+    cfg = params.task_config(inp.task)
+    w = cfg.preference_weight
+    unit = task.metric_unit
+    metric_label = task.metric_name + (f" ({unit})" if unit else "")
+    points = [
+        dict(e, omega_human=h)
+        for h, es in inp.per_omega["evaluate"].items()
+        for e in es
+        if e is not None
+    ]
+    base_points = [e for e in inp.per_seed["evaluate_baseline"] if e is not None]
+    human, oracle = human_seeds(inp)
+    return {
+        "name": inp.task,
+        "task": task,
+        "config": cfg,
+        "table1": table_one(inp, task.metric_name, unit, w),
+        "table2": table_two(inp, unit, w),
+        "checks": run_checks(inp.metrics(w)),
+        "audit": audit(inp),
+        "plots": task_plots(
+            inp.task,
+            metric_label,
+            inp.baseline_curves,
+            inp.sweep_curves,
+            points,
+            base_points,
+        ),
+        "media": _media(params, paths, inp.task, list(inp.omegas)),
+        "seeds": list(inp.seeds),
+        "per_seed": inp.per_seed,
+        "ztest": inp.per_task["ztest"],
+        "human_seeds": human,
+        "oracle_seeds": oracle,
+        "missing": inp.missing,
+    }
+
+
+def build_report(
+    params: Params, paths: ReportPaths, out_path: Path, params_path: Path | None = None
+) -> ReportResult:
+    """Writes ``out_path`` from the artifacts of every item ``params`` lists.
+
+    Args:
+        params_path: the params file, hashed into the footer (None: "unknown").
+
+    Returns:
+        The stage's metrics, the checks per task and the per-task summaries, for the stage to
+        write.
+    """
+    inputs = [load_task(params, paths, t) for t in params.tasks]
+    tasks = [_task_context(params, paths, inp) for inp in inputs]
+    checks = {t["name"]: t["checks"] for t in tasks}
+    time = timings(inputs)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATE.parent),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+    )
+    env.filters["fmt"] = _fmt
+    html = env.get_template(TEMPLATE.name).render(
+        params=params,
+        tasks=tasks,
+        timings=time,
+        footer=footer(params_path, params.profile, params.seeds),
+    )
+    with atomic_path(out_path) as tmp:
+        tmp.write_text(html, encoding="utf-8")
+    verdicts = [c["pass"] for cs in checks.values() for c in cs.values()]
+    metrics = {
+        "checks_passed": sum(v is True for v in verdicts),
+        "checks_failed": sum(v is False for v in verdicts),
+        "checks_undecided": sum(v is None for v in verdicts),
+        "inputs_missing": sum(len(i.missing) for i in inputs),
+        "total_stage_seconds": time["total_seconds"],
+    }
+    summaries = {
+        inp.task: summary(inp, params.task_config(inp.task).preference_weight) for inp in inputs
+    }
+    return ReportResult(metrics, checks, summaries)

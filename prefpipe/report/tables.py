@@ -1,0 +1,229 @@
+"""Table I and Table II as the paper reports them, the learned-reward audit, the summary file.
+
+Each cell is the mean over seeds with its 95% t-interval, the change against pi_beta, and the
+paper's value where the paper has one. A cell whose items have not run says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from prefpipe.checks import PAPER_TABLE_I, PAPER_TABLE_II, preference_return, t_interval
+from prefpipe.report.inputs import Metrics, TaskInputs, flatten
+
+
+@dataclass(frozen=True)
+class Row:
+    """One Table I row: an evaluate key, shown times ``scale`` with ``digits`` decimals."""
+
+    key: str
+    name: str
+    unit: str = ""
+    scale: float = 1.0
+    digits: int = 1
+    rate: bool = False
+    """A fraction shown in %: its change is in points, never relative."""
+
+
+def _rate(key: str, name: str) -> Row:
+    return Row(key, name, "%", 100.0, 1, rate=True)
+
+
+OUTCOME_ROWS: dict[str, tuple[Row, ...]] = {
+    "lunar": (
+        _rate("success_mean", "landed"),
+        _rate("crash_mean", "crash"),
+        _rate("timeout_mean", "time-out"),
+    ),
+    "hopper": (_rate("crash_mean", "falls"),),
+    "social_nav": (_rate("success_mean", "success"), _rate("collision_mean", "collisions")),
+}
+"""Each task's outcome rates in Table I (a plug-in task shows the ones its evaluation has)."""
+GENERIC_OUTCOMES = (
+    _rate("success_mean", "success"),
+    _rate("crash_mean", "crash"),
+    _rate("timeout_mean", "time-out"),
+    _rate("collision_mean", "collisions"),
+)
+
+
+def table_rows(task: str, metric_name: str, metric_unit: str, evals: list[Metrics]) -> list[Row]:
+    """Table I's rows for ``task``: its metric, env return, outcomes, true R_p and R_H returns."""
+    digits = 1 if metric_unit == "%" else 3
+    outcomes = OUTCOME_ROWS.get(task) or tuple(
+        r for r in GENERIC_OUTCOMES if any(r.key in e for e in evals)
+    )
+    return [
+        Row("metric", metric_name, metric_unit, 1.0, digits),
+        Row("env_return_mean", "env return (R<sub>β</sub>)"),
+        *outcomes,
+        Row("preference_return_mean", "true R<sub>p</sub> return"),
+        Row("oracle_return_mean", "true R<sub>H</sub> (oracle) return"),
+    ]
+
+
+def _num(v: float, digits: int) -> str:
+    return f"{v:,.{digits}f}"
+
+
+def _values(
+    rows: Sequence[Metrics | None], key: str, weight: float
+) -> tuple[list[float], int, bool]:
+    """Finite values of ``key`` per seed, the number of items run, whether a run one lacked it."""
+    run = [r for r in rows if r is not None]
+    vals = []
+    for r in run:
+        v = preference_return(r, weight) if key == "preference_return_mean" else r.get(key)
+        if v is not None and math.isfinite(float(v)):
+            vals.append(float(v))
+    return vals, len(run), len(vals) < len(run)
+
+
+def cell(
+    row: Row,
+    rows: Sequence[Metrics | None],
+    weight: float,
+    base_mean: float | None,
+    paper: str | None = None,
+) -> dict[str, Any]:
+    """One cell: ``text`` (mean), ``interval``, ``delta`` vs pi_beta, ``paper``, ``status``."""
+    vals, n_run, lacking = _values(rows, row.key, weight)
+    out: dict[str, Any] = {"paper": paper, "mean": None}
+    if not vals:
+        out["status"] = "not recorded" if n_run else "not run"
+        out["text"] = out["status"]
+        return out
+    iv = t_interval([v * row.scale for v in vals])
+    d = row.digits
+    out.update(status="ok", mean=iv.mean, text=_num(iv.mean, d) + (row.unit if row.rate else ""))
+    if iv.low is None or iv.high is None:
+        out["interval"] = "1 seed, no interval"
+    else:
+        out["interval"] = f"95% CI [{_num(iv.low, d)}, {_num(iv.high, d)}], {iv.n} seeds"
+    if len(vals) < len(rows):
+        out["interval"] += f" ({len(rows) - len(vals)} of {len(rows)} seeds not run)"
+    if lacking:
+        out["interval"] += " (some seeds did not record it)"
+    if base_mean is not None:
+        delta = iv.mean - base_mean
+        text = f"{delta:+,.{d}f}" + (" pts" if row.rate else "")
+        if not row.rate and base_mean != 0:
+            text += f" ({delta / abs(base_mean):+.0%})"
+        out["delta"] = text + " vs π<sub>β</sub>"
+    return out
+
+
+def _paper_metric(task: str, h: float | None, unit: str) -> str | None:
+    paper = PAPER_TABLE_I.get(task, {})
+    key = 0.0 if h is None else h
+    if key not in paper:
+        return None
+    note = " (its baseline, Ω = (1, 0))" if key == 0.0 else ""
+    return f"paper {paper[key]:g}{unit}{note}"
+
+
+def table_one(inp: TaskInputs, metric_name: str, metric_unit: str, weight: float) -> dict[str, Any]:
+    """Table I of one task: ``columns`` (pi_beta, then each Omega_H) and ``rows`` of cells."""
+    base = inp.per_seed["evaluate_baseline"]
+    evals = [e for e in base if e] + [
+        e for rs in inp.per_omega["evaluate"].values() for e in rs if e
+    ]
+    rows = table_rows(inp.task, metric_name, metric_unit, evals)
+    cols: list[tuple[str, float | None, Sequence[Metrics | None]]] = [("π<sub>β</sub>", None, base)]
+    cols += [
+        (f"Ω<sub>H</sub> = {h:g}", h, inp.per_omega["evaluate"][h]) for h in sorted(inp.omegas)
+    ]
+    out_rows = []
+    for row in rows:
+        base_cell = cell(row, base, weight, None)
+        cells = []
+        for i, (_, h, items) in enumerate(cols):
+            paper = _paper_metric(inp.task, h, metric_unit) if row.key == "metric" else None
+            if i == 0:
+                cells.append({**base_cell, "paper": paper})
+            else:
+                cells.append(cell(row, items, weight, base_cell["mean"], paper))
+        unit = f" ({row.unit})" if row.unit and not row.rate else ""
+        out_rows.append({"name": row.name + unit, "key": row.key, "cells": cells})
+    derived = any(
+        e is not None and e.get("preference_return_mean") is None for e in [*base, *evals]
+    )
+    return {"columns": [c[0] for c in cols], "rows": out_rows, "rp_derived": derived}
+
+
+def human_seeds(inp: TaskInputs) -> tuple[list[int], list[int]]:
+    """Seeds whose labels came from people, and from the oracle (label metrics' ``source``)."""
+    human, oracle = [], []
+    for s, m in zip(inp.seeds, inp.per_seed["label"], strict=True):
+        if m is not None and m.get("source") == "human":
+            human.append(s)
+        elif m is not None:
+            oracle.append(s)
+    return human, oracle
+
+
+def table_two(inp: TaskInputs, metric_unit: str, weight: float) -> dict[str, Any] | None:
+    """Table II (pi_beta, 100% synthetic, Real at Omega_H = 1), when any seed has human labels."""
+    human, oracle = human_seeds(inp)
+    if not human or 1.0 not in inp.omegas:
+        return None
+    ev = dict(zip(inp.seeds, inp.per_omega["evaluate"][1.0], strict=True))
+    cols = {
+        "pi_beta": ("π<sub>β</sub>", inp.per_seed["evaluate_baseline"]),
+        "synthetic": ("100% HR., synthetic oracle", [ev[s] for s in oracle]),
+        "real": ("Real (human labels)", [ev[s] for s in human]),
+    }
+    paper = PAPER_TABLE_II.get(inp.task, {})
+    digits = 1 if metric_unit == "%" else 3
+    rows = []
+    for key, name, d in (("metric", "metric", digits), ("env_return_mean", "env return", 1)):
+        row = Row(key, name, digits=d)
+        base = cell(row, cols["pi_beta"][1], weight, None)["mean"]
+        cells = []
+        for col, (_, items) in cols.items():
+            pv = paper.get(col, {}).get("metric" if key == "metric" else "env_return")
+            c = cell(row, items, weight, None if col == "pi_beta" else base)
+            if not items:
+                c.update(status="not run", text="no seed with these labels", mean=None)
+            c["paper"] = None if pv is None else f"paper {pv:g}"
+            cells.append(c)
+        rows.append({"name": name, "cells": cells})
+    return {"columns": [c[0] for c in cols.values()], "rows": rows, "human_seeds": human}
+
+
+def audit(inp: TaskInputs) -> dict[str, Any]:
+    """The ``audit_*`` keys of fit_reward and train_baseline per seed, whatever they hold."""
+    out: dict[str, Any] = {}
+    for stage in ("train_baseline", "fit_reward"):
+        per_seed = inp.per_seed[stage]
+        flat = [None if m is None else flatten(m) for m in per_seed]
+        keys = sorted({k for f in flat if f for k in f if k.startswith("audit_")})
+        out[stage] = {
+            "keys": keys,
+            "not_run": [s for s, f in zip(inp.seeds, flat, strict=True) if f is None],
+            "rows": [
+                {"key": k, "cells": ["not run" if f is None else f.get(k, "—") for f in flat]}
+                for k in keys
+            ],
+        }
+    return out
+
+
+def _sig(v: float | None, digits: int = 3) -> float | None:
+    if v is None or not math.isfinite(v) or v == 0:
+        return v
+    return round(v, max(0, digits - 1 - math.floor(math.log10(abs(v)))))
+
+
+def summary(inp: TaskInputs, weight: float) -> dict[str, float | None]:
+    """The task's metric (mean over seeds, 3 significant digits) for pi_beta and the two extreme
+    Omega_H: three short keys, so that ``dvc metrics show`` of all tasks fits 80 columns."""
+    row = Row("metric", "metric")
+    out = {"pi_beta": _sig(cell(row, inp.per_seed["evaluate_baseline"], weight, None)["mean"])}
+    hs = sorted(inp.omegas)
+    for h in dict.fromkeys([hs[0], hs[-1]]):
+        out[f"wH{h}"] = _sig(cell(row, inp.per_omega["evaluate"][h], weight, None)["mean"])
+    return out

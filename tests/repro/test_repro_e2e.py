@@ -1,0 +1,124 @@
+"""The real thing: `prefpipe repro` on the smoke pipeline in temporary copies of the repo."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from tests.repro.test_isolated import git
+from tests.test_e2e import _copy_repo, _sh
+
+
+def _artifact_hashes(repo: Path) -> dict[str, str]:
+    """md5 of every cached data artifact in dvc.lock (metrics and recordings hold wall times and
+    random chunk ids, so they are left out)."""
+    lock = yaml.safe_load((repo / "dvc.lock").read_text())
+    out = {}
+    for stage in lock["stages"].values():
+        for o in stage.get("outs", []):
+            if o["path"].startswith("data/"):
+                out[o["path"]] = o["md5"]
+    return out
+
+
+def _smoke_params(repo: Path, tasks: list[str]) -> None:
+    """The smoke profile for fewer tasks: what is parallel here does not depend on which tasks
+    run, and every task runs through the whole pipeline in tests/test_e2e.py (keeps CI short)."""
+    text = (repo / "profiles" / "smoke.yaml").read_text()
+    new = re.sub(r"(?m)^tasks: \[.*\]$", f"tasks: [{', '.join(tasks)}]", text)
+    assert new != text
+    (repo / "params.yaml").write_text(new)
+
+
+def _n_matrix(repo: Path) -> int:
+    """sweep + evaluate items: task x Omega x seed, twice."""
+    p = yaml.safe_load((repo / "params.yaml").read_text())
+    return 2 * len(p["tasks"]) * len(p["omegas"]) * len(p["seeds"])
+
+
+@pytest.fixture(scope="module")
+def sequential(tmp_path_factory) -> Path:
+    repo = tmp_path_factory.mktemp("seq")
+    _copy_repo(repo)
+    _smoke_params(repo, ["lunar", "social_nav"])
+    _sh(["git", "init", "-q"], repo)
+    _sh(["dvc", "repro"], repo)
+    return repo
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("engine", ["local", "ray"])
+def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, engine: str) -> None:
+    if engine == "ray":
+        pytest.importorskip("ray")
+    repo = tmp_path / "par"
+    repo.mkdir()
+    _copy_repo(repo)
+    _smoke_params(repo, ["lunar", "social_nav"])
+    _sh(["git", "init", "-q"], repo)
+    out = _sh(["prefpipe", "repro", "--jobs", "2", "--engine", engine], repo)
+    n = _n_matrix(repo)
+    m = re.search(rf"{n} of {n} matrix items and (\d+) upstream stage items to run, 2 at", out)
+    assert m and int(m[1]) == 10, out[-2000:]  # two tasks' baselines, rollouts, ... side by side
+    done = n + int(m[1])
+    assert f"{done} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
+    seq, par = _artifact_hashes(sequential), _artifact_hashes(repo)
+    assert seq.keys() == par.keys() and len(seq) >= 12
+    assert seq == par
+    status = subprocess.run(
+        ["dvc", "status"],
+        cwd=repo,
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"),
+    )
+    assert "up to date" in status.stdout, status.stdout
+
+
+@pytest.mark.e2e
+def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_path: Path) -> None:
+    """The smoke pipeline with workers in their own clones: the driver restores every item,
+    and a second clone of the pushed commit gets everything from the remote, running nothing."""
+    origin, remote = tmp_path / "origin.git", tmp_path / "dvc-remote"
+    drv, other = tmp_path / "driver", tmp_path / "other"
+    remote.mkdir()
+    drv.mkdir()
+    _copy_repo(drv)
+    _smoke_params(drv, ["lunar"])
+    git(["init", "-q", "--bare", str(origin)], tmp_path)
+    git(["init", "-q"], drv)
+    git(["add", "-A"], drv)
+    git(["commit", "-qm", "smoke"], drv)
+    git(["remote", "add", "origin", str(origin)], drv)
+    git(["push", "-q", "origin", "HEAD:main"], drv)
+    _sh(["dvc", "remote", "add", "--local", "-d", "store", str(remote)], drv)
+    out = _sh(
+        ["prefpipe", "repro", "--no-shared-fs", "--jobs", "2", "--workdir", str(tmp_path)], drv
+    )
+    n = _n_matrix(drv)
+    assert f"{n} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
+    assert f"{n} restored from the run-cache, 0 ran again here" in out
+    got, want = _artifact_hashes(drv), _artifact_hashes(sequential)  # sequential: lunar too
+    assert {
+        k for k in want if k.startswith(("data/sweep/lunar/", "data/baseline/lunar"))
+    } <= got.keys()
+    assert got == {k: want[k] for k in got}
+    assert not list((tmp_path / "prefpipe-work").iterdir())  # clones removed after success
+    status = _sh(["dvc", "status"], drv)
+    assert "up to date" in status, status
+    git(["clone", "-q", "-b", "main", str(origin), str(other)], tmp_path)
+    _sh(["dvc", "remote", "add", "--local", "-d", "store", str(remote)], other)
+    items = [k for k in yaml.safe_load((drv / "dvc.lock").read_text())["stages"] if "@" in k]
+    items = [k for k in items if k.split("@")[0] in ("sweep", "evaluate")]
+    assert len(items) == n
+    again = _sh(["dvc", "repro", "--pull", *items], other)
+    assert "Running stage" not in again, again[-3000:]
+    got, want = _artifact_hashes(other), _artifact_hashes(sequential)
+    assert {k for k in want if k.startswith("data/sweep/lunar/")} <= got.keys()
+    assert got == {k: want[k] for k in got}  # the items and what they need; not the clips

@@ -1,0 +1,294 @@
+"""The report from synthetic metrics files (2 tasks x 2 Omegas x 2 seeds), its checks.json and
+summaries, its offline-ness, and the filmstrip of a replayed episode."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from PIL import Image
+from typer.testing import CliRunner
+
+from prefpipe.config import load_params
+from prefpipe.data import DataError
+from prefpipe.filmstrip import render_filmstrip, strip_image
+from prefpipe.report import ReportPaths, build_report
+from prefpipe.report.plots import human_number
+from prefpipe.tasks import get_task
+from stages.cli import build
+from tests.conftest import ROOT, smoke_config
+from tests.test_clips import random_episode
+
+TASKS, OMEGAS, SEEDS = ("lunar", "social_nav"), (0.0, 1.0), (0, 1)
+SKIPPED = "reports/metrics/evaluate/social_nav-1.0-1.json"
+
+
+def _write(path: Path, obj: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj))
+
+
+def _eval(task: str, h: float | None, seed: int) -> dict[str, Any]:
+    """Omega_H = 1 raises the metric and R_p a lot, keeps outcomes; None is pi_beta."""
+    g = 0.0 if h is None else h
+    if task == "lunar":
+        m = {"metric": 50.0 + 30 * g + seed, "success_mean": 0.95, "crash_mean": 0.05}
+        m |= {"timeout_mean": 0.0, "env_return_mean": 240.0 - 10 * g + seed}
+    else:
+        m = {"metric": 0.37 + 0.14 * g + 0.01 * seed, "success_mean": 0.9, "collision_mean": 0.05}
+        m |= {"timeout_mean": 0.05, "env_return_mean": 27.0 - g + seed}
+    m |= {"oracle_return_mean": m["env_return_mean"] + 20 + 20 * g + seed, "wall_seconds": 2.0}
+    m |= {"learned_baseline_return_mean": 5.0 - g, "learned_human_return_mean": 3.0 + g}
+    return m
+
+
+@pytest.fixture
+def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A repo-like folder with params and every stage's metrics, some left out on purpose."""
+    monkeypatch.chdir(tmp_path)
+    cfg = smoke_config()
+    dicts = isinstance(cfg["omegas"][0], dict)
+    cfg |= {"tasks": list(TASKS), "seeds": list(SEEDS), "profile": "synthetic"}
+    cfg["omegas"] = [{"beta": 1 - h, "human": h} if dicts else h for h in OMEGAS]
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(cfg))
+    mp = "reports/metrics/{}/{}.json"
+    for t in TASKS:
+        for s in SEEDS:
+            i = f"{t}-{s}"
+            audit = {"audit_absorbing": {"crash": -0.4, "landed": 0.2}, "audit_kendall_tau": 0.61}
+            _write(Path(mp.format("fit_reward", i)), {"queries": 300, "val_accuracy": 0.8, **audit})
+            rm = {"queries": 1000, "final_val_accuracy": 0.77}
+            tb = {"reward": "estimated", "reward_model": rm, "wall_seconds": 100.0}
+            _write(Path(mp.format("train_baseline", i)), tb)
+            source = "human" if (t, s) == ("social_nav", 1) else "oracle"
+            _write(Path(mp.format("label", i)), {"source": source, "human_accepted": 0})
+            for st in ("sample_rollouts", "make_queries"):
+                _write(Path(mp.format(st, i)), {"wall_seconds": 1.5})
+            _write(Path(mp.format("evaluate_baseline", i)), _eval(t, None, s))
+            for h in OMEGAS:
+                _write(Path(mp.format("sweep", f"{t}-{h}-{s}")), {"wall_seconds": 50.0})
+                _write(Path(mp.format("evaluate", f"{t}-{h}-{s}")), _eval(t, h, s))
+        _write(Path(mp.format("ztest", t)), {"human_queries": 0})
+        curve = "step\tenv_return\tmetric\n1000\t-100\t10\n200000\t150\t30\n400000\t230\t50\n"
+        for s in SEEDS:
+            p = Path(f"reports/plots/train_baseline/lunar-{s}.tsv")
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_text(curve)
+    Path(SKIPPED).unlink()
+    media = Path("reports/media")
+    for stage, item in (("evaluate", "lunar-1.0-0"), ("evaluate_baseline", "lunar-0")):
+        (media / stage).mkdir(parents=True, exist_ok=True)
+        Image.new("RGB", (20, 10), (200, 10, 10)).save(media / stage / f"{item}.png")
+    return tmp_path
+
+
+def _run_stage(tree: Path) -> Any:
+    argv = [
+        "report",
+        "--params",
+        "params.yaml",
+        "--out",
+        "reports/index.html",
+        "--metrics",
+        "reports/metrics/report.json",
+        "--checks",
+        "reports/metrics/checks.json",
+        "--summary-pattern",
+        "reports/metrics/summary/{task}.json",
+    ]
+    return CliRunner().invoke(build(argv), argv)
+
+
+def test_report_sections(tree: Path) -> None:
+    res = _run_stage(tree)
+    assert res.exit_code == 0, res.output
+    html = (tree / "reports/index.html").read_text()
+    # Table I: pi_beta then each Omega_H, mean, 95% interval, change vs pi_beta, paper value
+    assert html.count("Table I:") == 2
+    assert "π<sub>β</sub></th><th>Ω<sub>H</sub> = 0</th><th>Ω<sub>H</sub> = 1</th>" in html
+    assert re.search(r"80\.5<span class=\"sub\">95% CI \[[\d.]+, [\d.]+\], 2 seeds", html)
+    assert "+30.0 (+59%) vs π<sub>β</sub>" in html  # lunar metric, 80.5 vs 50.5
+    assert "paper 54.6% (its baseline, Ω = (1, 0))" in html and "paper 81.6%" in html
+    assert "paper 0.51" in html and "landed" in html and "collisions" in html
+    assert "(1 of 2 seeds not run)" in html  # social_nav Omega_H = 1, seed 1
+    # true R_p recovered from the oracle return: (R_H - R_beta) / w
+    assert "true R<sub>p</sub> return" in html and "exact for the means" in html
+    # Table II: social_nav seed 1 has human labels
+    assert html.count("Table II:") == 1 and "Real (human labels)" in html
+    assert "paper 1.39" in html
+    # checks, audit, footer
+    assert html.count("Acceptance checks") == 2 and 'class="pass">pass' in html
+    assert "<code>audit_absorbing.crash</code>" in html and "<code>audit_kendall_tau</code>" in html
+    assert "params file SHA-256" in html and "stable-baselines3" in html and "synthetic" in html
+    assert re.search(r"<td>sweep</td><td>8</td><td>400\.0</td>", html)
+    # figures: lunar's baseline curve drawn, social_nav's missing in its place
+    assert "<svg" in html and "π_β learning curve: not run" in html
+    assert html.count('<img alt="filmstrip" src="data:image/png;base64,') == 2  # lunar's strips
+    assert "clip not found: <code>reports/media/evaluate/lunar-1.0-0.mp4</code>" in html
+    assert "filmstrip not found: <code>reports/media/evaluate_baseline/social_nav-0.png" in html
+    assert SKIPPED in html  # in the task's list of inputs not run
+
+
+def test_report_is_offline(tree: Path) -> None:
+    assert _run_stage(tree).exit_code == 0
+    html = (tree / "reports/index.html").read_text()
+    assert "<script" not in html and "<link" not in html and "@import" not in html
+    assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", html)
+    assert not re.search(r"url\(\s*['\"]?(https?:)?//", html)
+
+
+def test_checks_json_and_summaries(tree: Path) -> None:
+    assert _run_stage(tree).exit_code == 0
+    checks = json.loads((tree / "reports/metrics/checks.json").read_text())
+    assert set(checks) == set(TASKS)
+    lunar = checks["lunar"]
+    assert lunar["effect"]["pass"] is True and lunar["effect"]["mean"] == pytest.approx(30.0)
+    assert lunar["shape"]["pass"] is True and lunar["baseline_kept"]["pass"] is True
+    assert lunar["preference_moved"]["pass"] is True
+    assert (
+        lunar["competent_baseline"]["pass"] is True
+        and lunar["competent_baseline"]["queries"] == 1000
+    )
+    sn = checks["social_nav"]
+    assert sn["effect"]["pass"] is None and "social_nav-1.0-1" in sn["effect"]["why"]
+    assert sn["baseline_kept"]["pass"] is None and sn["competent_baseline"]["pass"] is True
+    summary = json.loads((tree / "reports/metrics/summary/lunar.json").read_text())
+    assert summary == {"pi_beta": 50.5, "wH0.0": 50.5, "wH1.0": 80.5}
+    metrics = json.loads((tree / "reports/metrics/report.json").read_text())
+    assert metrics["inputs_missing"] >= 1 and metrics["checks_undecided"] >= 2
+
+
+def test_dvc_metrics_show_of_the_summaries_fits_80_columns(tree: Path, tmp_path: Path) -> None:
+    assert _run_stage(tree).exit_code == 0
+    dvc = shutil.which("dvc", path=str(ROOT / ".venv" / "bin")) or shutil.which("dvc")
+    assert dvc, "dvc not installed"
+    repo = tmp_path / "dvcrepo"
+    (repo / "reports/metrics").mkdir(parents=True)
+    shutil.copytree(tree / "reports/metrics/summary", repo / "reports/metrics/summary")
+    # the third task's file, with a long name and wide values
+    s = {"pi_beta": 0.987, "wH0.0": 1.02, "wH1.0": -123.0}
+    _write(repo / "reports/metrics/summary/social_nav.json", s)
+    (repo / "dvc.yaml").write_text("metrics:\n  - reports/metrics/summary\n")
+    subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
+    subprocess.run([dvc, "init", "-q"], cwd=repo, check=True)
+    out = subprocess.run(
+        [dvc, "metrics", "show"], cwd=repo, check=True, capture_output=True, text=True
+    ).stdout
+    lines = [ln for ln in out.splitlines() if ln.strip()]
+    assert len(lines) == 3 and "wH1.0" in lines[0]
+    assert max(len(ln) for ln in lines) <= 80, out
+
+
+def test_a_corrupt_metrics_file_is_one_error_naming_it(tree: Path) -> None:
+    Path("reports/metrics/fit_reward/lunar-1.json").write_text("{not json")
+    res = _run_stage(tree)
+    assert res.exit_code == 2 and "reports/metrics/fit_reward/lunar-1.json: not valid JSON" in (
+        res.output
+    )
+
+
+def test_a_bad_curve_names_row_and_field(tree: Path) -> None:
+    Path("reports/plots/train_baseline/lunar-0.tsv").write_text("step\tenv_return\n1\t2\n2\tx\n")
+    params = load_params("params.yaml")
+    with pytest.raises(DataError, match=r"lunar-0\.tsv: row 3, field 'env_return'"):
+        build_report(params, ReportPaths(), Path("out.html"))
+
+
+def test_tick_labels_read_as_thousands() -> None:
+    assert [human_number(v) for v in (0, 950, 1500, 200000, 1.2e6, -2500)] == [
+        "0",
+        "950",
+        "1.5k",
+        "200k",
+        "1.2M",
+        "-2.5k",
+    ]
+
+
+# --- filmstrip -----------------------------------------------------------------------------
+
+
+def test_strip_image_puts_frames_side_by_side() -> None:
+    frames = [np.zeros((10, 20, 3), np.uint8), np.full((10, 20, 3), 9, np.uint8)]
+    img = strip_image(frames, height=5)
+    assert img.shape == (5, 10 + 4 + 10, 3) and (img[:, 10:14] == 255).all()
+
+
+def test_render_filmstrip_replays_the_episode(tmp_path: Path) -> None:
+    ep = random_episode(11, max_steps=60)
+    png, mp4 = tmp_path / "s.png", tmp_path / "s.mp4"
+    out = render_filmstrip(get_task("lunar"), ep, 11, None, 20, png, mp4, strip_height=40)
+    n = len(ep.act)
+    assert out["strip_steps"] == sorted({*range(0, n, 20), n - 1})
+    img = np.asarray(Image.open(png))
+    k = len(out["strip_steps"])
+    assert img.shape[0] == 40 and img.shape[1] == k * 60 + (k - 1) * 4  # 600x400 frames -> 60x40
+    assert mp4.stat().st_size > 1000 and mp4.read_bytes()[4:8] == b"ftyp"
+
+
+def test_render_filmstrip_with_another_seed_fails(tmp_path: Path) -> None:
+    ep = random_episode(11, max_steps=30)
+    with pytest.raises(DataError, match="diverges"):
+        render_filmstrip(
+            get_task("lunar"), ep, 12, None, 10, tmp_path / "a.png", tmp_path / "a.mp4"
+        )
+    assert not (tmp_path / "a.png").exists()
+
+
+# --- DVC's own plots page, offline ---------------------------------------------------------
+
+TEMPLATE = ROOT / "dvc_plots" / "template.html"
+
+
+def _dvc() -> str:
+    dvc = shutil.which("dvc", path=str(ROOT / ".venv" / "bin")) or shutil.which("dvc")
+    assert dvc, "dvc not installed"
+    return dvc
+
+
+def test_dvc_plots_page_loads_vega_from_dvc_plots_only(tmp_path: Path) -> None:
+    repo = tmp_path / "repo"
+    (repo / "dvc_plots").mkdir(parents=True)
+    shutil.copy(TEMPLATE, repo / "dvc_plots" / "template.html")
+    (repo / "curve.tsv").write_text("step\tenv_return\n1000\t-50\n2000\t10\n")
+    (repo / "dvc.yaml").write_text(
+        "plots:\n  - curve.tsv:\n      x: step\n      y: env_return\n      title: t\n"
+    )
+    subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
+    subprocess.run([_dvc(), "init", "-q"], cwd=repo, check=True)
+    subprocess.run(
+        [_dvc(), "config", "plots.html_template", "../dvc_plots/template.html"],
+        cwd=repo,
+        check=True,
+    )
+    subprocess.run([_dvc(), "plots", "show"], cwd=repo, check=True, capture_output=True)
+    page = (repo / "dvc_plots" / "index.html").read_text()
+    assert "vegaEmbed('#curve_tsv'" in page  # DVC filled the template
+    srcs = re.findall(r"""<script[^>]*\ssrc\s*=\s*["']([^"']+)""", page)
+    assert srcs == [
+        f"node_modules/{p}/build/{p}.min.js" for p in ("vega", "vega-lite", "vega-embed")
+    ]
+    assert "cdn.jsdelivr.net" not in page  # none of DVC's CDN scripts
+    assert not re.search(r"https?://[^\"'\s]*\.js[\"'\s>]", page)
+    pinned = json.loads((ROOT / "dvc_plots" / "package.json").read_text())["dependencies"]
+    lock = json.loads((ROOT / "dvc_plots" / "package-lock.json").read_text())["packages"]
+    for pkg, version in pinned.items():
+        assert re.fullmatch(r"\d+\.\d+\.\d+", version), f"{pkg}: pin an exact version"
+        assert lock[f"node_modules/{pkg}"]["version"] == version
+
+
+def test_repo_dvc_config_uses_the_offline_template() -> None:
+    res = subprocess.run(
+        [_dvc(), "config", "plots.html_template"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert res.stdout.strip() == "../dvc_plots/template.html", (
+        "run: dvc config plots.html_template ../dvc_plots/template.html"
+    )
+    assert (ROOT / ".dvc" / res.stdout.strip()).resolve() == TEMPLATE
