@@ -122,6 +122,7 @@ stages:
       - prefpipe/pipeline/queries.py
       - prefpipe/registration.py
       - prefpipe/shapes.py
+      - prefpipe/tables.py
       - prefpipe/tasks
       - prefpipe/validation.py
       - stages/__init__.py
@@ -160,6 +161,7 @@ stages:
         - prefpipe/pipeline/render.py
         - prefpipe/registration.py
         - prefpipe/shapes.py
+        - prefpipe/tables.py
         - prefpipe/tasks
         - prefpipe/validation.py
         - stages/__init__.py
@@ -200,6 +202,7 @@ stages:
         - prefpipe/pipeline/queries.py
         - prefpipe/registration.py
         - prefpipe/shapes.py
+        - prefpipe/tables.py
         - prefpipe/tasks
         - prefpipe/validation.py
         - stages/__init__.py
@@ -247,6 +250,7 @@ stages:
       - prefpipe/pipeline/queries.py
       - prefpipe/registration.py
       - prefpipe/shapes.py
+      - prefpipe/tables.py
       - prefpipe/tasks
       - prefpipe/validation.py
       - stages/__init__.py
@@ -288,6 +292,7 @@ stages:
         - prefpipe/pipeline/ztest.py
         - prefpipe/registration.py
         - prefpipe/shapes.py
+        - prefpipe/tables.py
         - prefpipe/tasks
         - prefpipe/validation.py
         - stages/__init__.py
@@ -333,6 +338,7 @@ stages:
       - prefpipe/registration.py
       - prefpipe/reward_model.py
       - prefpipe/shapes.py
+      - prefpipe/tables.py
       - prefpipe/tasks
       - prefpipe/training.py
       - prefpipe/validation.py
@@ -393,6 +399,7 @@ stages:
       - prefpipe/registration.py
       - prefpipe/reward_model.py
       - prefpipe/shapes.py
+      - prefpipe/tables.py
       - prefpipe/tasks
       - prefpipe/training.py
       - prefpipe/validation.py

@@ -4,14 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from prefpipe.data import (
-    DataError,
-    Rollouts,
-    Segments,
-    join_labels,
-    make_queries,
-    segment_windows,
-)
+from prefpipe.data import DataError, Rollouts, Segments, make_queries, segment_windows
+from prefpipe.tables import join_labels
 from tests.conftest import make_rollouts
 
 
@@ -148,8 +142,8 @@ def test_a_rollouts_file_with_a_field_of_the_wrong_shape_is_one_error(
 def test_a_hand_edited_queries_table_names_file_row_and_column(
     tmp_path, rollouts: Rollouts, suffix: str, bad: float
 ) -> None:
-    from prefpipe.data import write_table
     from prefpipe.pipeline.queries import load_queries
+    from prefpipe.tables import write_table
 
     q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0)).astype({"start_b": float})
     q.loc[3, "start_b"] = bad
@@ -204,8 +198,8 @@ def test_a_wrong_dtype_truncated_or_empty_rollouts_file_is_one_error(
 
 
 def test_a_queries_table_with_a_duplicate_id_names_the_row(tmp_path, rollouts: Rollouts) -> None:
-    from prefpipe.data import write_table
     from prefpipe.pipeline.queries import load_queries
+    from prefpipe.tables import write_table
 
     q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0))
     q.loc[3, "query_id"] = q.loc[1, "query_id"]

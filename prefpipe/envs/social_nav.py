@@ -3,7 +3,8 @@
 Our re-implementation of the environment of Marta et al. (ICRA 2023), Sec. V-B, which the authors
 built in Unity: pymunk (version 7) for the bodies and their contacts, :mod:`.social_force` for the
 humans' motion and the force field the robot may follow, and numpy ray casting for the robot's
-sensor.
+sensor (:mod:`.rays`). The room's pymunk space is built in :mod:`.room` and ``render()``
+draws with :mod:`.canvas`.
 """
 
 from __future__ import annotations
@@ -17,15 +18,13 @@ import pymunk
 from gymnasium import spaces
 
 from prefpipe.envs import social_force as sfm
+from prefpipe.envs.canvas import top_view
+from prefpipe.envs.control import robot_command
+from prefpipe.envs.observe import observation, observation_space, scene_geometry, step_info
+from prefpipe.envs.rays import HIT_GOAL, HIT_HUMAN, HIT_WALL, RAY_FEATURES, RayCaster
+from prefpipe.envs.room import WAYPOINT_MARGIN, build_room, sample_scene
 
-HIT_GOAL, HIT_WALL, HIT_HUMAN = 0, 1, 2
-"""Ray hit classes: the index of the one-hot entry in each ray's observation block."""
-RAY_FEATURES = 4
-"""Per ray: one-hot (goal, wall, human) and normalized distance."""
-
-_ROBOT, _HUMAN, _WALL = 1, 2, 3  # pymunk collision types
-_EPS = 1e-9
-_WAYPOINT_MARGIN = 1.0  # humans' waypoints keep 1 m from the walls, clear of the wall force
+__all__ = ["HIT_GOAL", "HIT_HUMAN", "HIT_WALL", "RAY_FEATURES", "SocialNavEnv"]
 
 
 class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -207,77 +206,54 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
         side = self.room_size
         corners = np.array([[0.0, 0.0], [side, 0.0], [side, side], [0.0, side]])
         self.walls = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)  # [4, 2, 2]
-        angles = 2.0 * np.pi * np.arange(self.n_rays) / self.n_rays
-        self._ray_dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        # Ray-wall intersections: origin + t u = start + s delta; the cross products u x delta
-        # depend only on the fixed ray directions and walls, so they are computed once.
-        self._wall_start = self.walls[:, 0, :]
-        self._wall_delta = self.walls[:, 1, :] - self.walls[:, 0, :]
-        u, d = self._ray_dirs, self._wall_delta
-        cross = u[:, None, 0] * d[None, :, 1] - u[:, None, 1] * d[None, :, 0]  # [K, W]
-        with np.errstate(divide="ignore"):
-            self._inv_cross = np.where(np.abs(cross) > _EPS, 1.0 / cross, 0.0)
-        self._parallel = np.abs(cross) <= _EPS
-        self._circle_radii = np.full(1 + self.n_humans, self.human_radius)
-        self._circle_radii[0] = self.goal_radius
+        self._rays = RayCaster(
+            self.walls, self.n_rays, self.goal_radius, self.human_radius, self.n_humans
+        )
         self._human_speed_cap = self.sfm_params.max_speed_factor * (
             self.human_speed_mean + 2.0 * self.human_speed_std
         )
 
-        obs_dim = (
-            4 + 2 * self.n_humans + (2 if self.observe_goal else 0) + RAY_FEATURES * self.n_rays
-        )
-        low = -np.ones(obs_dim, dtype=np.float32)
-        low[obs_dim - RAY_FEATURES * self.n_rays :] = 0.0  # rays are one-hots and distances
-        self.observation_space = spaces.Box(
-            low, np.ones(obs_dim, dtype=np.float32), dtype=np.float32
-        )
+        self.observation_space = observation_space(self.n_humans, self.n_rays, self.observe_goal)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
 
         self._space: pymunk.Space | None = None
-        self._contacts = {"human": False, "wall": False}
 
     # ----------------------------------------------------------------------------------- reset
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        rng = self.np_random
-        side = self.room_size
-
-        self._robot_pos = self._sample_point(rng, self.robot_radius + 0.5, [], 0.0)
-        self._robot_vel = np.zeros(2)
-        goal1 = self._sample_point(rng, 1.0, [self._robot_pos], self.min_goal_separation)
-        goal2 = self._sample_point(rng, 1.0, [goal1], self.min_goal_separation)
-        self.goals = np.stack([goal1, goal2])
-        self._goal_index = 0
-        self._goals_reached = 0
-
-        margin = _WAYPOINT_MARGIN
-        positions: list[np.ndarray] = []
-        for _ in range(self.n_humans):
-            clear_of = [self._robot_pos, *positions]
-            min_dist = [1.5] + [2.0 * self.human_radius + 0.2] * len(positions)
-            positions.append(self._sample_point(rng, margin, clear_of, min_dist))
-        self._human_pos = np.array(positions).reshape(self.n_humans, 2)
-        self._human_vel = np.zeros((self.n_humans, 2))
-        self._human_goals = rng.uniform(margin, side - margin, size=(self.n_humans, 2))
-        std = self.human_speed_std
-        self._human_speed = np.clip(
-            rng.normal(self.human_speed_mean, std, size=self.n_humans),
-            max(0.1, self.human_speed_mean - 2 * std),
-            self.human_speed_mean + 2 * std,
+        scene = sample_scene(
+            self.np_random,
+            room_size=self.room_size,
+            n_humans=self.n_humans,
+            robot_radius=self.robot_radius,
+            human_radius=self.human_radius,
+            min_goal_separation=self.min_goal_separation,
+            human_speed_mean=self.human_speed_mean,
+            human_speed_std=self.human_speed_std,
         )
+        self._robot_pos = scene.robot_position
+        self._robot_vel = np.zeros(2)
+        self.goals = scene.goals
+        self._goal_index = self._goals_reached = 0
+        self._human_pos = scene.human_positions
+        self._human_vel = np.zeros((self.n_humans, 2))
+        self._human_goals = scene.human_goals
+        self._human_speed = scene.human_speeds
         self._human_max_speed = self.sfm_params.max_speed_factor * self._human_speed
 
-        self._build_space()
+        room = self._room = build_room(
+            self.walls, self._robot_pos, self.robot_radius, self._human_pos, self.human_radius
+        )
+        self._space, self._robot_body, self._human_bodies = room.space, room.robot, room.humans
         self._prev_goal_dist = float(np.linalg.norm(self._robot_pos - self.goals[0]))
-        self._accel_cmd = np.zeros(2)
-        self._applied = np.zeros(2)
+        self._accel_cmd, self._applied = np.zeros(2), np.zeros(2)
         self._forces = self._compute_forces()
         self._sfm_force = self._forces.robot_total
         obs = self._observation()
-        info = self._info(
+        info = step_info(
+            self,
             dict.fromkeys(self.reward_weights, 0.0),
             collided_human=False,
             collided_wall=False,
@@ -285,59 +261,6 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
             alignment=0.0,
         )
         return obs, info
-
-    def _sample_point(
-        self,
-        rng: np.random.Generator,
-        margin: float,
-        clear_of: list[np.ndarray],
-        min_dist: float | list[float],
-    ) -> np.ndarray:
-        """A uniform point ``margin`` from the walls and ``min_dist`` from each of ``clear_of``."""
-        dists = np.broadcast_to(np.asarray(min_dist, dtype=float), (len(clear_of),))
-        others = np.array(clear_of).reshape(-1, 2)
-        for _ in range(10_000):
-            p = rng.uniform(margin, self.room_size - margin, size=2)
-            if np.all(np.linalg.norm(others - p, axis=1) >= dists):
-                return p
-        raise RuntimeError(
-            f"SocialNavEnv: could not place a point in a {self.room_size} m room; "
-            f"too many humans ({self.n_humans}) or too large a min_goal_separation"
-        )
-
-    def _build_space(self) -> None:
-        space = pymunk.Space()
-        space.collision_slop = 0.002
-        for a, b in self.walls:
-            wall = pymunk.Segment(space.static_body, tuple(a), tuple(b), 0.0)
-            wall.collision_type = _WALL
-            wall.friction = 0.0
-            space.add(wall)
-
-        def disc(pos: np.ndarray, radius: float, kind: int) -> pymunk.Body:
-            body = pymunk.Body(1.0, math.inf)
-            body.position = float(pos[0]), float(pos[1])
-            shape = pymunk.Circle(body, radius)
-            shape.collision_type = kind
-            shape.friction = 0.0
-            shape.elasticity = 0.0
-            space.add(body, shape)
-            return body
-
-        self._robot_body = disc(self._robot_pos, self.robot_radius, _ROBOT)
-        self._human_bodies = [disc(p, self.human_radius, _HUMAN) for p in self._human_pos]
-
-        contacts = self._contacts = {"human": False, "wall": False}
-
-        def touched_human(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-            contacts["human"] = True
-
-        def touched_wall(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-            contacts["wall"] = True
-
-        space.on_collision(_ROBOT, _HUMAN, pre_solve=touched_human)
-        space.on_collision(_ROBOT, _WALL, pre_solve=touched_wall)
-        self._space = space
 
     # ------------------------------------------------------------------------------------ step
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -349,16 +272,8 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
         # Forces of the current state: what the humans feel and the SFM force on the robot.
         forces = self._forces
         f_sfm = forces.robot_total
-        f_norm = math.hypot(f_sfm[0], f_sfm[1])
-        f_clipped = f_sfm * min(1.0, self.sfm_force_max / f_norm) if f_norm > _EPS else f_sfm
-        weight = 0.5 * (a[2] + 1.0)
-        accel_cmd = self.robot_max_accel * a[:2]
-        applied = weight * f_clipped
-        cmd_norm = math.hypot(accel_cmd[0], accel_cmd[1])
-        alignment = (
-            float(accel_cmd @ f_sfm) / (cmd_norm * f_norm)
-            if cmd_norm > 1e-6 and f_norm > 1e-6
-            else 0.0
+        accel_cmd, applied, weight, alignment = robot_command(
+            a, f_sfm, self.robot_max_accel, self.sfm_force_max
         )
 
         # Velocities from the forces; pymunk moves the bodies and resolves contacts.
@@ -366,13 +281,8 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
             self._robot_vel + (accel_cmd + applied) * dt, self.robot_max_speed
         )
         human_vel = sfm.cap_speed(self._human_vel + forces.human_total * dt, self._human_max_speed)
-        self._robot_body.velocity = float(robot_vel[0]), float(robot_vel[1])
-        for body, v in zip(self._human_bodies, human_vel.tolist(), strict=True):
-            body.velocity = v[0], v[1]
-        self._contacts["human"] = self._contacts["wall"] = False
-        self._space.step(dt)
+        collided_human, collided_wall = self._room.step(robot_vel, human_vel, dt)
         self._read_bodies()
-        collided_human, collided_wall = self._contacts["human"], self._contacts["wall"]
         collided = collided_human or collided_wall
 
         # Goals and the reward terms.
@@ -399,17 +309,16 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
         to_goal = self._human_goals - self._human_pos
         arrived = np.hypot(to_goal[:, 0], to_goal[:, 1]) < self.sfm_params.arrival_radius
         if arrived.any():
-            margin = _WAYPOINT_MARGIN
+            margin = WAYPOINT_MARGIN
             self._human_goals[arrived] = self.np_random.uniform(
                 margin, self.room_size - margin, size=(int(arrived.sum()), 2)
             )
 
-        self._accel_cmd = accel_cmd
-        self._applied = applied
-        self._sfm_force = f_sfm
+        self._accel_cmd, self._applied, self._sfm_force = accel_cmd, applied, f_sfm
         self._forces = self._compute_forces()
         obs = self._observation()
-        info = self._info(
+        info = step_info(
+            self,
             terms,
             collided_human=collided_human,
             collided_wall=collided_wall,
@@ -450,96 +359,15 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
             each ray hits (``inf`` if nothing within ``ray_range``), and ``[n_rays]`` int hit class
             (``HIT_GOAL``, ``HIT_WALL``, ``HIT_HUMAN``, or -1 for none).
         """
-        origin = self._robot_pos
-        u = self._ray_dirs
-        # Walls: t = (p x delta) / (u x delta), s = (p x u) / (u x delta), with p = start - origin.
-        p = self._wall_start - origin
-        d = self._wall_delta
-        t = (p[:, 0] * d[:, 1] - p[:, 1] * d[:, 0])[None, :] * self._inv_cross
-        s = (p[None, :, 0] * u[:, None, 1] - p[None, :, 1] * u[:, None, 0]) * self._inv_cross
-        valid = (t >= 0) & (s >= 0) & (s <= 1) & ~self._parallel
-        t_wall = np.where(valid, t, np.inf).min(axis=1)
-        # The current goal and the humans: discs, |origin + t u - centre| = radius.
-        centres = np.empty((1 + self.n_humans, 2))
-        centres[0] = self.goals[self._goal_index]
-        centres[1:] = self._human_pos
-        m = origin - centres
-        b = u @ m.T  # [K, C]
-        c = (m * m).sum(axis=1) - self._circle_radii**2
-        disc = b * b - c
-        t_circle = np.where(c <= 0, 0.0, -b - np.sqrt(np.maximum(disc, 0.0)))
-        t_circle = np.where((disc >= 0) & (t_circle >= 0), t_circle, np.inf)
-        t_human = t_circle[:, 1:].min(axis=1) if self.n_humans else np.full(self.n_rays, np.inf)
-        stacked = np.empty((self.n_rays, 3))
-        stacked[:, HIT_GOAL] = t_circle[:, 0]
-        stacked[:, HIT_WALL] = t_wall
-        stacked[:, HIT_HUMAN] = t_human
-        hit = np.argmin(stacked, axis=1)
-        dist = stacked[np.arange(self.n_rays), hit]
-        none = dist > self.ray_range
-        return np.where(none, np.inf, dist), np.where(none, -1, hit)
+        goal = self.goals[self._goal_index]
+        return self._rays.cast(self._robot_pos, goal, self._human_pos, self.ray_range)
 
     def _observation(self) -> np.ndarray:
-        half = 0.5 * self.room_size
-        dist, hit = self.cast_rays()
-        rays = np.zeros((self.n_rays, RAY_FEATURES))
-        seen = hit >= 0
-        rays[np.flatnonzero(seen), hit[seen]] = 1.0
-        rays[:, 3] = np.where(seen, dist / self.ray_range, 1.0)
-        parts = [
-            (self._robot_pos - half) / half,
-            self._robot_vel / self.robot_max_speed,
-            (self._human_vel / self._human_speed_cap).ravel(),
-        ]
-        if self.observe_goal:
-            parts.append((self.goals[self._goal_index] - self._robot_pos) / self.room_size)
-        parts.append(rays.ravel())
-        return np.minimum(np.maximum(np.concatenate(parts), -1.0), 1.0).astype(np.float32)
+        return observation(self)
 
     def _goal_distance(self) -> float:
         goal = self.goals[self._goal_index]
         return math.hypot(self._robot_pos[0] - goal[0], self._robot_pos[1] - goal[1])
-
-    def _min_human_distance(self) -> float:
-        if not self.n_humans:
-            return math.inf
-        delta = self._human_pos - self._robot_pos
-        centre = np.hypot(delta[:, 0], delta[:, 1]).min()
-        return float(centre - self.robot_radius - self.human_radius)
-
-    def _info(
-        self,
-        terms: dict[str, float],
-        *,
-        collided_human: bool,
-        collided_wall: bool,
-        weight: float,
-        alignment: float,
-    ) -> dict[str, Any]:
-        f = self._sfm_force
-        f_norm = math.hypot(f[0], f[1])
-        info: dict[str, Any] = {f"reward_{name}": float(v) for name, v in terms.items()}
-        info.update(
-            sfm_force_x=float(f[0]),
-            sfm_force_y=float(f[1]),
-            sfm_applied_x=float(self._applied[0]),
-            sfm_applied_y=float(self._applied[1]),
-            sfm_weight=float(weight),
-            sfm_intensity=float(weight * min(f_norm, self.sfm_force_max) / self.sfm_force_max),
-            sfm_alignment=float(alignment),
-            collision=float(collided_human or collided_wall),
-            collision_human=float(collided_human),
-            collision_wall=float(collided_wall),
-            goals_reached=int(self._goals_reached),
-            success=float(self._goals_reached == len(self.goals)),
-            min_human_distance=self._min_human_distance(),
-            goal_distance=self._goal_distance(),
-            robot_x=float(self._robot_pos[0]),
-            robot_y=float(self._robot_pos[1]),
-            robot_vx=float(self._robot_vel[0]),
-            robot_vy=float(self._robot_vel[1]),
-        )
-        return info
 
     # ----------------------------------------------------------------------------------- drawing
     def geometry(self) -> dict[str, np.ndarray]:
@@ -555,28 +383,7 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
         """
         if self._space is None:
             raise RuntimeError("SocialNavEnv: call reset() before geometry()")
-        dist, hit = self.cast_rays()
-        reach = np.where(np.isfinite(dist), dist, self.ray_range)
-        return {
-            "walls": self.walls.copy(),
-            "robot_position": self._robot_pos.copy(),
-            "robot_velocity": self._robot_vel.copy(),
-            "robot_radius": np.asarray(self.robot_radius),
-            "human_positions": self._human_pos.copy(),
-            "human_velocities": self._human_vel.copy(),
-            "human_goals": self._human_goals.copy(),
-            "human_forces": self._forces.human_total.copy(),
-            "human_radii": np.full(self.n_humans, self.human_radius),
-            "goals": self.goals.copy(),
-            "goal_radius": np.asarray(self.goal_radius),
-            "current_goal": np.asarray(self._goal_index),
-            "goals_reached": np.asarray(self._goals_reached),
-            "sfm_force": np.asarray(self._sfm_force, dtype=float).copy(),
-            "sfm_applied": self._applied.copy(),
-            "accel_command": self._accel_cmd.copy(),
-            "ray_ends": self._robot_pos + reach[:, None] * self._ray_dirs,
-            "ray_hits": hit.astype(np.int64),
-        }
+        return scene_geometry(self)
 
     def render(self) -> np.ndarray | None:
         """An ``[H, W, 3]`` uint8 top view (``render_mode="rgb_array"``); None otherwise.
@@ -589,61 +396,4 @@ class SocialNavEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         if self._space is None:
             raise RuntimeError("SocialNavEnv: call reset() before render()")
-        canvas = _Canvas(self.render_size, self.room_size)
-        geo = self.geometry()
-        if self.render_rays:
-            for end in geo["ray_ends"]:
-                canvas.line(geo["robot_position"], end, (225, 225, 225), 1)
-        for k, goal in enumerate(geo["goals"]):
-            if k < self._goals_reached:
-                canvas.disc(goal, self.goal_radius, (200, 200, 200))
-                canvas.disc(goal, self.goal_radius * 0.8, (255, 255, 255))
-            else:
-                colour = (40, 170, 70) if k == self._goal_index else (170, 225, 180)
-                canvas.disc(goal, self.goal_radius, colour)
-        for pos, vel in zip(geo["human_positions"], geo["human_velocities"], strict=True):
-            canvas.disc(pos, self.human_radius, (50, 90, 200))
-            canvas.line(pos, pos + 0.5 * vel, (20, 40, 120), 2)
-        robot = geo["robot_position"]
-        canvas.disc(robot, self.robot_radius, (240, 140, 30))
-        canvas.line(robot, robot + 0.5 * geo["robot_velocity"], (0, 0, 0), 2)
-        canvas.line(robot, robot + 0.3 * geo["sfm_force"], (220, 30, 30), 2)
-        for a, b in geo["walls"]:
-            canvas.line(a, b, (60, 60, 60), 4)
-        return canvas.image
-
-
-class _Canvas:
-    """A tiny numpy rasterizer for discs and thick lines in world coordinates (y up)."""
-
-    def __init__(self, size: int, world: float) -> None:
-        self.image = np.full((size, size, 3), 255, dtype=np.uint8)
-        self.size = size
-        self.scale = size / world
-
-    def _px(self, p: np.ndarray) -> tuple[float, float]:
-        return float(p[0]) * self.scale, self.size - float(p[1]) * self.scale
-
-    def disc(self, centre: np.ndarray, radius: float, colour: tuple[int, int, int]) -> None:
-        cx, cy = self._px(centre)
-        r = radius * self.scale
-        x0, x1 = max(0, int(cx - r)), min(self.size, int(cx + r) + 2)
-        y0, y1 = max(0, int(cy - r)), min(self.size, int(cy + r) + 2)
-        if x0 >= x1 or y0 >= y1:
-            return
-        yy, xx = np.mgrid[y0:y1, x0:x1]
-        mask = (xx + 0.5 - cx) ** 2 + (yy + 0.5 - cy) ** 2 <= r * r
-        self.image[y0:y1, x0:x1][mask] = colour
-
-    def line(self, a: np.ndarray, b: np.ndarray, colour: tuple[int, int, int], width: int) -> None:
-        ax, ay = self._px(a)
-        bx, by = self._px(b)
-        n = int(max(abs(bx - ax), abs(by - ay))) + 2
-        xs = np.linspace(ax, bx, n)
-        ys = np.linspace(ay, by, n)
-        half = width // 2
-        for dx in range(-half, width - half):
-            for dy in range(-half, width - half):
-                px = np.clip((xs + dx).astype(int), 0, self.size - 1)
-                py = np.clip((ys + dy).astype(int), 0, self.size - 1)
-                self.image[py, px] = colour
+        return top_view(self.geometry(), self.render_size, self.room_size, rays=self.render_rays)

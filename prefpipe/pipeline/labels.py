@@ -10,13 +10,14 @@ import numpy as np
 import pandas as pd
 
 from prefpipe.config import Params
-from prefpipe.data import DataError, Rollouts, query_segments, write_table
+from prefpipe.data import DataError, Rollouts, query_segments
 from prefpipe.human.batch import answer_files
 from prefpipe.human.mturk import import_answers
 from prefpipe.io import atomic_path
 from prefpipe.pipeline.items import label_source
 from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.pipeline.queries import load_queries
+from prefpipe.tables import write_table
 from prefpipe.tasks import get_task
 
 

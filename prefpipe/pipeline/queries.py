@@ -9,15 +9,8 @@ import numpy as np
 import pandas as pd
 
 from prefpipe.config import Params
-from prefpipe.data import (
-    LABEL_COLUMNS,
-    DataError,
-    Rollouts,
-    join_labels,
-    make_queries,
-    read_table,
-    write_table,
-)
+from prefpipe.data import DataError, Rollouts, make_queries
+from prefpipe.tables import LABEL_COLUMNS, join_labels, read_table, write_table
 
 QUERY_COLUMNS = ("query_id", "round", "episode_a", "start_a", "episode_b", "start_b")
 

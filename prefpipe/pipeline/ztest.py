@@ -6,8 +6,8 @@ from pathlib import Path
 from typing import Any
 
 from prefpipe.config import Params
-from prefpipe.data import read_table
 from prefpipe.human.agreement import agreement_metrics
+from prefpipe.tables import read_table
 
 
 def agreement(params: Params, task_name: str, labels_dir: Path) -> dict[str, Any]:

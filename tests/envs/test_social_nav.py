@@ -286,3 +286,17 @@ def test_the_env_is_made_by_id_after_import_prefpipe_alone(code: str) -> None:
 
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
+
+
+def test_robot_command_clips_the_sfm_force_and_measures_alignment() -> None:
+    from prefpipe.envs.control import robot_command
+
+    accel, applied, weight, alignment = robot_command(
+        np.array([0.0, 1.0, 0.0]), np.array([6.0, 8.0]), robot_max_accel=3.0, sfm_force_max=2.0
+    )
+    np.testing.assert_allclose(accel, [0.0, 3.0])
+    assert weight == 0.5
+    np.testing.assert_allclose(applied, 0.5 * 2.0 * np.array([0.6, 0.8]))  # clipped to norm 2
+    assert alignment == pytest.approx(0.8)
+    _, applied, _, alignment = robot_command(np.zeros(3), np.zeros(2), 3.0, 2.0)
+    assert np.all(applied == 0.0) and alignment == 0.0  # no force, no intent: no NaN
