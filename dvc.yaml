@@ -21,6 +21,7 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/baseline.py
       - prefpipe/pipeline/curves.py
@@ -71,6 +72,7 @@ stages:
       --metrics reports/metrics/sample_rollouts/${item.task}-${item.seed}.json
     deps:
       - prefpipe/__init__.py
+      - prefpipe/audit.py
       - prefpipe/config.py
       - prefpipe/data.py
       - prefpipe/envs
@@ -78,6 +80,7 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/rollouts.py
       - prefpipe/policy_checks.py
@@ -118,9 +121,11 @@ stages:
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/io.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/queries.py
       - prefpipe/registration.py
+      - prefpipe/reward_model.py
       - prefpipe/shapes.py
       - prefpipe/tables.py
       - prefpipe/tasks
@@ -156,10 +161,12 @@ stages:
         - prefpipe/human/answers.py
         - prefpipe/human/hits.py
         - prefpipe/io.py
+        - prefpipe/pairs.py
         - prefpipe/pipeline/__init__.py
         - prefpipe/pipeline/queries.py
         - prefpipe/pipeline/render.py
         - prefpipe/registration.py
+        - prefpipe/reward_model.py
         - prefpipe/shapes.py
         - prefpipe/tables.py
         - prefpipe/tasks
@@ -197,10 +204,12 @@ stages:
         - prefpipe/human/answers.py
         - prefpipe/human/hits.py
         - prefpipe/io.py
+        - prefpipe/pairs.py
         - prefpipe/pipeline/__init__.py
         - prefpipe/pipeline/hits.py
         - prefpipe/pipeline/queries.py
         - prefpipe/registration.py
+        - prefpipe/reward_model.py
         - prefpipe/shapes.py
         - prefpipe/tables.py
         - prefpipe/tasks
@@ -243,12 +252,14 @@ stages:
       - prefpipe/human/mturk.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/items.py
       - prefpipe/pipeline/labels.py
       - prefpipe/pipeline/oracles.py
       - prefpipe/pipeline/queries.py
       - prefpipe/registration.py
+      - prefpipe/reward_model.py
       - prefpipe/shapes.py
       - prefpipe/tables.py
       - prefpipe/tasks
@@ -328,6 +339,7 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/models.py
       - prefpipe/pipeline/queries.py
@@ -387,6 +399,7 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/curves.py
       - prefpipe/pipeline/items.py
@@ -452,6 +465,7 @@ stages:
       --clip reports/media/evaluate_baseline/${item.task}-${item.seed}.mp4
     deps:
       - prefpipe/__init__.py
+      - prefpipe/audit.py
       - prefpipe/clips.py
       - prefpipe/config.py
       - prefpipe/data.py
@@ -462,6 +476,7 @@ stages:
       - prefpipe/human/hits.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/evaluate.py
       - prefpipe/pipeline/items.py
@@ -512,6 +527,7 @@ stages:
       --clip reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.mp4
     deps:
       - prefpipe/__init__.py
+      - prefpipe/audit.py
       - prefpipe/clips.py
       - prefpipe/config.py
       - prefpipe/data.py
@@ -522,6 +538,7 @@ stages:
       - prefpipe/human/hits.py
       - prefpipe/io.py
       - prefpipe/oracle.py
+      - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/evaluate.py
       - prefpipe/pipeline/items.py

@@ -57,7 +57,8 @@ baseline:
   # 0%-error oracle (fast). estimated: PPO on R^_beta learned online (the paper's choice for
   # lunar and hopper; see profiles/paper.yaml).
   initial_queries: 200
-  online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000}
+  online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000,
+           candidates: 1}
 reward_model:
   hidden: [256, 256, 256]
   ensemble_size: 3
@@ -69,11 +70,15 @@ reward_model:
   val_fraction: 0.2
   noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
   seed: 0
-rollouts: {episodes: 60, seed: 1000, deterministic: true}
-queries: {n_queries: 300, rounds: 3, seed: 0}
+rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0]}
+queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.0, pairing: uniform}
 label: {error_rate: 0.1, seed: 0}   # the synthetic oracle's noise; who labels: label_source
 sweep:
-  online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400}
+  online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400,
+           candidates: 1}
+  standardize: false
+  critic_warmup_steps: 0
+  pessimism: 0.0
 human:
   aggregate: majority        # majority | mean: several workers' answers -> one label
   render_rounds: [0]         # rounds whose clips and MTurk HIT files are produced

@@ -91,6 +91,9 @@ class OnlineConfig(Section):
     update_every_steps: Annotated[int, GE1]
     max_queries: Annotated[int, GE0]
     """Cap on all labelled queries, the initial ones included."""
+    candidates: Annotated[int, GE1]
+    """1: label uniformly random pairs. k > 1: draw k times as many and label those the reward
+    ensemble disagrees on most (Christiano et al. 2017)."""
 
 
 class BaselineConfig(Section):
@@ -130,9 +133,16 @@ class RolloutsConfig(Section):
     """Stage 2: episodes of pi_beta to cut queries from."""
 
     episodes: Annotated[int, GE1]
+    """Episodes per action-noise level."""
     seed: int
     deterministic: bool
     """Take the policy's mean action (True) or sample it (False) for a more varied dataset."""
+    action_noise: Annotated[
+        Seq[Float], rule(lambda t: len(t) >= 1 and all(v >= 0 for v in t), "list values >= 0")
+    ]
+    """Std of Gaussian noise added to pi_beta's actions, one set of ``episodes`` per value
+    (clipped to the action space): noisier episodes end in crashes and falls as well, so the
+    queries show every kind of ending."""
 
 
 class QueriesConfig(Section):
@@ -141,6 +151,11 @@ class QueriesConfig(Section):
     n_queries: Annotated[int, GE1]
     rounds: int
     seed: int
+    end_fraction: Annotated[Float, UNIT_CO]
+    """Share of segments drawn from windows that hold a terminated episode's last step (every
+    query the pipeline cuts, online ones included)."""
+    pairing: Literal["uniform", "same_time"]
+    """``same_time``: the second segment of a query starts at the same step as the first."""
 
     @model_validator(mode="after")
     def _rounds_in_range(self) -> Self:
@@ -180,6 +195,15 @@ class SweepConfig(Section):
     online: OnlineConfig
     """With the synthetic oracle: more queries on the item's own rollouts while it trains, on top
     of the label stage's queries (the paper: 20 every 20k steps up to 300 in all)."""
+    standardize: bool
+    """Scale each learned reward to mean 0, std 1 on the rollouts' real steps before Omega
+    weights them, so that Omega means what it says whatever their offsets and spreads."""
+    critic_warmup_steps: Annotated[int, GE0]
+    """Env steps of value-function-only training on the new reward before the actor moves (the
+    critic of pi_beta knows another reward)."""
+    pessimism: Annotated[Float, GE0]
+    """k: absorbing steps pay the ensemble's mean - k * std, so an ending the models disagree
+    on is not trusted to pay."""
 
 
 class EvaluateConfig(Section):

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from prefpipe.io import save_npz
 
@@ -235,34 +234,6 @@ def reward_inputs(obs: np.ndarray, act: np.ndarray, absorbing: np.ndarray | floa
     return np.concatenate([obs, act, flag], axis=-1).astype(np.float32)
 
 
-def segment_windows(rollouts: Rollouts, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """All k-step windows of all episodes, as ``(episode, start)`` arrays.
-
-    A window lies inside its episode, or, for a terminated episode, may run past its end into
-    absorbing steps as long as it holds at least one real step. Truncated episodes (time limit)
-    only give windows inside them, since the episode did not really end there.
-    """
-    eps, starts = [], []
-    for e in range(rollouts.n_episodes):
-        length = int(rollouts.length[e])
-        n = length if rollouts.terminated[e] else length - k + 1
-        if n > 0:
-            eps.append(np.full(n, e, dtype=np.int64))
-            starts.append(np.arange(n, dtype=np.int64))
-    if not eps:
-        raise DataError(f"no episode holds a window of {k} steps; lower segment_length")
-    return np.concatenate(eps), np.concatenate(starts)
-
-
-def sample_segments(
-    rollouts: Rollouts, k: int, n: int, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` windows drawn uniformly at random (with replacement) from :func:`segment_windows`."""
-    eps, starts = segment_windows(rollouts, k)
-    pick = rng.integers(0, len(eps), size=n)
-    return eps[pick], starts[pick]
-
-
 @dataclass(frozen=True)
 class Segments:
     """A batch of k-step segments gathered from rollouts."""
@@ -302,60 +273,3 @@ class Segments:
 
     def __len__(self) -> int:
         return len(self.mask)
-
-
-# --- Queries and labels -------------------------------------------------------------------
-
-
-def make_queries(
-    rollouts: Rollouts,
-    k: int,
-    n_queries: int,
-    rounds: int,
-    rng: np.random.Generator,
-    first_id: int = 0,
-) -> pd.DataFrame:
-    """Pairs of uniformly random segments, numbered and split into rounds.
-
-    Returns:
-        A table with columns query_id, round, episode_a, start_a, episode_b, start_b.
-    """
-    ep, st = sample_segments(rollouts, k, 2 * n_queries, rng)
-    ids = np.arange(first_id, first_id + n_queries, dtype=np.int64)
-    return pd.DataFrame(
-        {
-            "query_id": ids,
-            "round": (np.arange(n_queries) * rounds // n_queries).astype(np.int64),
-            "episode_a": ep[0::2],
-            "start_a": st[0::2],
-            "episode_b": ep[1::2],
-            "start_b": st[1::2],
-        }
-    )
-
-
-def query_segments(rollouts: Rollouts, queries: pd.DataFrame, k: int) -> tuple[Segments, Segments]:
-    """The two segments of every query, in table order.
-
-    Raises:
-        DataError: naming the first query whose segment lies outside the rollouts.
-    """
-    for side in ("a", "b"):
-        ep = queries[f"episode_{side}"].to_numpy()
-        st = queries[f"start_{side}"].to_numpy()
-        ok = (ep >= 0) & (ep < rollouts.n_episodes)
-        ok[ok] &= (st[ok] >= 0) & (st[ok] < rollouts.length[ep[ok]])
-        if not ok.all():
-            i = int(np.flatnonzero(~ok)[0])
-            raise DataError(
-                f"query {queries['query_id'].iloc[i]}: episode_{side} = {ep[i]}, start_{side} = "
-                f"{st[i]} lies outside the rollouts ({rollouts.n_episodes} episodes)"
-            )
-    return (
-        Segments.gather(
-            rollouts, queries["episode_a"].to_numpy(), queries["start_a"].to_numpy(), k
-        ),
-        Segments.gather(
-            rollouts, queries["episode_b"].to_numpy(), queries["start_b"].to_numpy(), k
-        ),
-    )

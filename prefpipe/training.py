@@ -21,8 +21,9 @@ from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from prefpipe.config import OnlineConfig, PPOConfig, RewardModelConfig, TaskConfig
-from prefpipe.data import Rollouts, Segments, make_queries, query_segments
+from prefpipe.data import Rollouts, Segments
 from prefpipe.oracle import PreferenceSource
+from prefpipe.pairs import Pairing, make_queries, most_disputed, query_segments, take
 from prefpipe.reward_model import FitResult, RewardEnsemble, fit_reward_model
 from prefpipe.tasks import Task
 from prefpipe.wrappers import RecordingVecEnv, RewardFn
@@ -141,6 +142,11 @@ class PreferenceLearner:
     source: PreferenceSource
     config: RewardModelConfig
     k: int
+    end_fraction: float = 0.0
+    """Share of segments drawn from windows holding a terminated episode's end (``queries``)."""
+    pairing: Pairing = "uniform"
+    candidates: int = 1
+    """> 1: label the ``n`` most disputed of ``candidates * n`` random pairs."""
     seg_a: list[Segments] = field(default_factory=list)
     seg_b: list[Segments] = field(default_factory=list)
     labels: list[np.ndarray] = field(default_factory=list)
@@ -156,9 +162,15 @@ class PreferenceLearner:
         self.labels.append(labels)
 
     def query(self, rollouts: Rollouts, n: int, rng: np.random.Generator) -> None:
-        """Cuts ``n`` random segment pairs from ``rollouts`` and labels them."""
-        q = make_queries(rollouts, self.k, n, 1, rng)
+        """Cuts ``n`` segment pairs from ``rollouts`` (random, or the most disputed of
+        ``candidates * n`` random ones) and labels them."""
+        q = make_queries(
+            rollouts, self.k, n * self.candidates, 1, rng, 0, self.end_fraction, self.pairing
+        )
         a, b = query_segments(rollouts, q, self.k)
+        if self.candidates > 1:
+            keep = most_disputed(self.model, a, b, n)
+            a, b = take(a, keep), take(b, keep)
         self.add(a, b, self.source.label(a, b, rng))
 
     def fit(self, rng: np.random.Generator, epochs: int, normalize: bool, step: int) -> FitResult:
@@ -193,6 +205,27 @@ def _cat(segs: list[Segments]) -> Segments:
             for f in ("obs_act", "mask", "env_reward", "features")
         )
     )
+
+
+def warmup_critic(model: PPO, steps: int) -> None:
+    """Trains only the value function for ``steps`` env steps on the model's current reward
+    (the actor's parameters frozen): bootstrapping from a critic fitted to another reward must
+    not steer the first actor updates."""
+    if steps <= 0:
+        return
+    pol = model.policy
+    actor = [*pol.mlp_extractor.policy_net.parameters(), *pol.action_net.parameters()]
+    if isinstance(getattr(pol, "log_std", None), torch.nn.Parameter):
+        actor.append(pol.log_std)
+    saved = [p.requires_grad for p in actor]
+    for p in actor:
+        p.requires_grad_(False)
+        p.grad = None
+    try:
+        model.learn(total_timesteps=steps, reset_num_timesteps=False, progress_bar=False)
+    finally:
+        for p, r in zip(actor, saved, strict=True):
+            p.requires_grad_(r)
 
 
 def collect_episodes(

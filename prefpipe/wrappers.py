@@ -51,9 +51,14 @@ class EnvReward:
 
 @dataclass(frozen=True)
 class LearnedReward:
-    """A reward model R^(s, a) in [-1, 1], absorbing steps included."""
+    """A reward model R^(s, a) in [-1, 1], absorbing steps included.
+
+    ``pessimism`` k > 0: absorbing steps get the ensemble's mean - k * std over its members, so
+    an ending the model has seen little of is not trusted to pay.
+    """
 
     model: RewardEnsemble
+    pessimism: float = 0.0
 
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
         return self.model.predict(reward_inputs(obs, act, 0.0))
@@ -61,7 +66,34 @@ class LearnedReward:
     def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
         act_dim = self.model.input_dim - terminal_obs.shape[1] - 1
         act = np.zeros((len(terminal_obs), act_dim), dtype=np.float32)
-        return self.model.predict(reward_inputs(terminal_obs, act, 1.0))
+        x = reward_inputs(terminal_obs, act, 1.0)
+        if not self.pessimism:
+            return self.model.predict(x)
+        m = self.model.predict_members(x)
+        return (m.mean(axis=0) - self.pessimism * m.std(axis=0)).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Standardized:
+    """``(fn - mean) / std`` on every step, absorbing ones included, with ``mean`` and ``std``
+    of ``fn`` on real steps of some data (:meth:`fitted`). In the fixed-horizon view (every
+    episode lasts to the time limit) the shift ranks no policy differently; the scale decides how
+    much each model weighs in an Omega mix."""
+
+    fn: RewardFn
+    mean: float = 0.0
+    std: float = 1.0
+
+    @classmethod
+    def fitted(cls, fn: RewardFn, obs: np.ndarray, act: np.ndarray) -> Standardized:
+        r = np.asarray(fn(obs, act, np.zeros(len(obs), np.float32)), dtype=np.float64)
+        return cls(fn, float(r.mean()), float(max(r.std(), 1e-3)))
+
+    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
+        return ((self.fn(obs, act, env_reward) - self.mean) / self.std).astype(np.float32)
+
+    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        return ((self.fn.absorbing(terminal_obs) - self.mean) / self.std).astype(np.float32)
 
 
 @dataclass(frozen=True)

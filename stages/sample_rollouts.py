@@ -22,7 +22,7 @@ def main(
     with stage_errors():
         p = load(params, task)
         run_stage(
-            f"sample_rollouts@{task}",
+            f"sample_rollouts@{baseline.name}",
             metrics,
             sample_rollouts,
             p,

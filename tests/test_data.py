@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from prefpipe.data import DataError, Rollouts, Segments, make_queries, segment_windows
+from prefpipe.data import DataError, Rollouts, Segments
+from prefpipe.pairs import make_queries, segment_windows
 from prefpipe.tables import join_labels
 from tests.conftest import make_rollouts
 
@@ -155,7 +156,7 @@ def test_a_hand_edited_queries_table_names_file_row_and_column(
 
 
 def test_a_query_outside_the_rollouts_is_named(rollouts: Rollouts) -> None:
-    from prefpipe.data import query_segments
+    from prefpipe.pairs import query_segments
 
     q = make_queries(rollouts, 10, 5, 1, np.random.default_rng(0))
     q.loc[2, "episode_b"] = rollouts.n_episodes

@@ -148,3 +148,54 @@ def test_relabelling_after_load_keeps_the_timeout_bootstrap(tmp_path) -> None:
     assert truncated.any()
     assert np.all(extra[~truncated & ~steps.terminal] == 0)
     assert np.any(extra[truncated] != 0)  # gamma * V(terminal obs) survived relabelling
+
+
+def test_standardized_reward_has_mean_0_std_1_on_its_data_and_shifts_absorbing_alike() -> None:
+    from prefpipe.wrappers import Standardized
+
+    rng = np.random.default_rng(0)
+    obs, act = rng.normal(size=(500, 8)).astype(np.float32), np.zeros((500, 2), np.float32)
+
+    class Linear:
+        def __call__(self, o, a, r):
+            return 0.3 + 0.5 * o[:, 0]
+
+        def absorbing(self, t):
+            return np.full(len(t), 0.7)
+
+    std = Standardized.fitted(Linear(), obs, act)
+    r = std(obs, act, np.zeros(500, np.float32))
+    assert abs(float(r.mean())) < 1e-5 and float(r.std()) == pytest.approx(1.0, rel=1e-4)
+    # Absorbing steps move with the same shift and scale: (0.7 - mean) / std.
+    assert std.absorbing(obs[:2])[0] == pytest.approx((0.7 - std.mean) / std.std, rel=1e-5)
+
+
+def test_pessimism_lowers_the_absorbing_value_by_k_member_std() -> None:
+    model = RewardEnsemble(8 + 2 + 1, (16,), 4, seed=1)
+    term = np.random.default_rng(0).normal(size=(6, 8)).astype(np.float32)
+    plain, careful = LearnedReward(model).absorbing(term), LearnedReward(model, 2.0).absorbing(term)
+    from prefpipe.data import reward_inputs
+
+    x = reward_inputs(term, np.zeros((6, 2), np.float32), 1.0)
+    members = model.predict_members(x)
+    np.testing.assert_allclose(plain, members.mean(axis=0), atol=1e-6)
+    np.testing.assert_allclose(careful, members.mean(axis=0) - 2 * members.std(axis=0), atol=1e-6)
+    assert (careful <= plain + 1e-7).all()
+
+
+def test_critic_warmup_moves_the_value_function_only() -> None:
+    from prefpipe.training import warmup_critic
+
+    venv, rec = make_venv(LUNAR, TINY)
+    model = make_ppo(venv, TINY.ppo, seed=0)
+    seed_envs(venv, 0)
+    model.reward_fn, model.recorder = Const(1.0), rec
+    pol = model.policy
+    actor = {n: p.detach().clone() for n, p in pol.named_parameters() if "value" not in n}
+    critic = {n: p.detach().clone() for n, p in pol.named_parameters() if "value" in n}
+    warmup_critic(model, 2 * 64)
+    for n, p in pol.named_parameters():
+        if n in actor and not n.startswith("mlp_extractor.value_net"):
+            assert torch.equal(p, actor[n]), n
+    assert any(not torch.equal(p, critic[n]) for n, p in pol.named_parameters() if n in critic)
+    assert all(p.requires_grad for p in pol.parameters())

@@ -52,7 +52,13 @@ def train_baseline(
     rng = np.random.default_rng(seed)
     r_beta = new_model(params, input_dim(task, cfg), seed)
     learner = PreferenceLearner(
-        r_beta, oracle_for(task, params, baseline=True), params.reward_model, cfg.segment_length
+        r_beta,
+        oracle_for(task, params, baseline=True),
+        params.reward_model,
+        cfg.segment_length,
+        end_fraction=params.queries.end_fraction,
+        pairing=params.queries.pairing,
+        candidates=bl.online.candidates,
     )
     estimated = cfg.baseline_reward == "estimated"
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)

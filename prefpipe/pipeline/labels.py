@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 
 from prefpipe.config import Params
-from prefpipe.data import DataError, Rollouts, query_segments
+from prefpipe.data import DataError, Rollouts
 from prefpipe.human.batch import answer_files
 from prefpipe.human.mturk import import_answers
 from prefpipe.io import atomic_path
+from prefpipe.pairs import query_segments
 from prefpipe.pipeline.items import label_source
 from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.pipeline.queries import load_queries
@@ -50,6 +51,12 @@ def label_queries(
     label_seed = params.label.seed + seed
     noisy = oracle.label(a, b, np.random.default_rng(label_seed))
     clean = replace(oracle, error_rate=0.0).label(a, b, np.random.default_rng(label_seed))
+    # How many answers the preference decides: error-free R_H against error-free R_beta alone.
+    beta_only = replace(oracle, error_rate=0.0, preference_weight=0.0).label(
+        a, b, np.random.default_rng(label_seed)
+    )
+    strict = clean[:, 0] != 0.5
+    flipped = strict & (beta_only != clean).any(axis=1)
 
     def table(labels: np.ndarray, source: str) -> pd.DataFrame:
         return pd.DataFrame(
@@ -90,6 +97,7 @@ def label_queries(
         "labels": len(used),
         "source": source,
         "ties": int((used["pref_a"] == 0.5).sum()),
+        "preference_flip_share": float(flipped.sum() / max(int(strict.sum()), 1)),
         "human_files": len(files),
         "human_rows": imported.n_rows,
         "human_accepted": len(imported.answers),

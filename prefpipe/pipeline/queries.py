@@ -9,7 +9,8 @@ import numpy as np
 import pandas as pd
 
 from prefpipe.config import Params
-from prefpipe.data import DataError, Rollouts, make_queries
+from prefpipe.data import DataError, Rollouts
+from prefpipe.pairs import make_queries
 from prefpipe.tables import LABEL_COLUMNS, join_labels, read_table, write_table
 
 QUERY_COLUMNS = ("query_id", "round", "episode_a", "start_a", "episode_b", "start_b")
@@ -23,9 +24,9 @@ def build_queries(
     cfg = params.task_config(task_name)
     q = params.queries
     rollouts = Rollouts.load(rollouts_path)
-    table = make_queries(
-        rollouts, cfg.segment_length, q.n_queries, q.rounds, np.random.default_rng(q.seed + seed)
-    )
+    rng = np.random.default_rng(q.seed + seed)
+    k = cfg.segment_length
+    table = make_queries(rollouts, k, q.n_queries, q.rounds, rng, 0, q.end_fraction, q.pairing)
     write_table(table, out_path)
     return {"queries": len(table), "rounds": q.rounds}
 

@@ -10,7 +10,8 @@ import torch
 
 from prefpipe.audit import audit_reward
 from prefpipe.config import Params
-from prefpipe.data import Rollouts, query_segments
+from prefpipe.data import Rollouts
+from prefpipe.pairs import query_segments
 from prefpipe.pipeline.models import baseline_reward_fn, horizon, new_model
 from prefpipe.pipeline.queries import load_labelled
 from prefpipe.pipeline.rollouts import run_policy

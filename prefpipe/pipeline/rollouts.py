@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from prefpipe.audit import ending
 from prefpipe.config import Params, TaskConfig
 from prefpipe.data import Episode, Rollouts
 from prefpipe.policy_io import load_policy
@@ -21,9 +22,11 @@ def run_policy(
     episodes: int,
     seed: int,
     deterministic: bool,
+    action_noise: float = 0.0,
 ) -> list[Episode]:
     """Episodes of a saved policy (``policy_dir`` None: uniformly random actions), one env,
-    episode i reset with seed ``seed + i``."""
+    episode i reset with seed ``seed + i``; ``action_noise`` > 0 adds Gaussian noise of that std
+    to every action (drawn from ``seed``), clipped to the action space."""
     set_single_thread()
     venv, rec = make_venv(task, cfg, n_envs=1)
     if policy_dir is None:
@@ -35,8 +38,15 @@ def run_policy(
     else:
         model = load_policy(policy_dir, venv, training=False)
 
+        noise = np.random.default_rng(seed)
+        low, high = venv.action_space.low, venv.action_space.high  # type: ignore[attr-defined]
+
         def act(obs: np.ndarray) -> np.ndarray:
-            return model.predict(obs, deterministic=deterministic)[0]
+            a = model.predict(obs, deterministic=deterministic)[0]
+            if action_noise:
+                a = np.clip(a + action_noise * noise.standard_normal(a.shape), low, high)
+                a = a.astype(np.float32)  # what is stored is exactly what the env got
+            return a
 
     out: list[Episode] = []
     for i in range(episodes):
@@ -57,7 +67,15 @@ def sample_rollouts(
     task = get_task(task_name)
     cfg = params.task_config(task_name)
     r = params.rollouts
-    eps = run_policy(task, cfg, policy_dir, r.episodes, r.seed, r.deterministic)
+    eps: list[Episode] = []
+    endings: dict[str, dict[str, float]] = {}
+    for j, noise in enumerate(r.action_noise):  # level j resets with seeds seed + j * episodes + i
+        part = run_policy(
+            task, cfg, policy_dir, r.episodes, r.seed + j * r.episodes, r.deterministic, noise
+        )
+        kinds = [ending(task, ep) for ep in part]
+        endings[f"noise_{noise}"] = {k: kinds.count(k) / len(kinds) for k in sorted(set(kinds))}
+        eps += part
     rollouts = Rollouts.from_episodes(eps, task.feature_names)
     rollouts.save(out_path)
     return {
@@ -65,4 +83,5 @@ def sample_rollouts(
         "steps": len(rollouts.env_reward),
         "mean_length": float(rollouts.length.mean()),
         "terminated": float(rollouts.terminated.mean()),
+        "endings": endings,
     }

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from prefpipe.config import Params, ParamsError
-from prefpipe.data import query_segments
 from prefpipe.io import atomic_path, write_tsv
+from prefpipe.pairs import query_segments
 from prefpipe.pipeline.curves import curve_rows, tail_stats
 from prefpipe.pipeline.items import SweepItem, label_source
 from prefpipe.pipeline.models import baseline_reward_fn, load_reward
@@ -24,8 +24,9 @@ from prefpipe.training import (
     seed_envs,
     set_single_thread,
     train_with_preferences,
+    warmup_critic,
 )
-from prefpipe.wrappers import LearnedReward, Scalarized
+from prefpipe.wrappers import LearnedReward, RewardFn, Scalarized, Standardized
 
 REWARD_HUMAN_FILE = "reward_human.pt"
 """In a sweep folder: this item's own copy of R^_H, refitted online."""
@@ -55,28 +56,38 @@ def train_sweep_policy(
     task = get_task(item.task)
     cfg = params.task_config(item.task)
     rng = np.random.default_rng([item.seed, round(omega.human * 1e6)])
+    sw = params.sweep
+    rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
     r_human = load_reward(reward_human, params, item.task)
-    baseline_fn = baseline_reward_fn(params, item.task, baseline_dir)
-    reward_fn = Scalarized(omega.beta, omega.human, baseline_fn, LearnedReward(r_human))
+    beta_fn: RewardFn = baseline_reward_fn(params, item.task, baseline_dir, sw.pessimism)
+    human_fn: RewardFn = LearnedReward(r_human, sw.pessimism)
+    if sw.standardize:  # each on its own data (pi_beta's rollouts), before Omega weighs them
+        beta_fn = Standardized.fitted(beta_fn, rollouts.obs, rollouts.act)
+        human_fn = Standardized.fitted(human_fn, rollouts.obs, rollouts.act)
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
     model = load_policy(baseline_dir, venv)
-    model.reward_fn, model.recorder = reward_fn, rec
+    model.reward_fn = Scalarized(omega.beta, omega.human, beta_fn, human_fn)
+    model.recorder = rec
     model.set_random_seed(item.seed)
     seed_envs(venv, item.seed)
+    loaded_steps = model.num_timesteps
+    warmup_critic(model, sw.critic_warmup_steps)
     learner = None
-    online = params.sweep.online
+    online = sw.online
     if (
         label_source(params, item.task, item.seed) == "oracle"
         and online.enabled
         and omega.human > 0
     ):
         learner = PreferenceLearner(
-            r_human,
+            r_human,  # refitted in place: human_fn follows it (with the first fit's scale)
             oracle_for(task, params, baseline=False),
             params.reward_model,
             cfg.segment_length,
+            end_fraction=params.queries.end_fraction,
+            pairing=params.queries.pairing,
+            candidates=online.candidates,
         )
-        rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
         a, b = query_segments(rollouts, joined, cfg.segment_length)
         learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
     start_steps = model.num_timesteps
@@ -87,6 +98,7 @@ def train_sweep_policy(
     write_tsv(curve_rows(rec.curve), curve_path)
     return {
         "steps": int(model.num_timesteps - start_steps),
+        "critic_warmup_steps": int(start_steps - loaded_steps),
         **timing,
         **tail_stats(rec.curve),
         "queries": learner.n_queries if learner else 0,

@@ -1,0 +1,155 @@
+"""Segment pairs: which windows of the rollouts become queries, and how they are paired.
+
+Uniform pairs of uniformly random windows are the paper's queries. Two options make the labels
+say what uniform windows rarely do (measured on LunarLander: about 1% of uniform windows hold a
+crash and 3% a landing, so a reward fitted on them cannot tell the two endings apart):
+``end_fraction`` draws that share of windows from those that hold a terminated episode's last
+step, and ``pairing="same_time"`` pairs each window with one of another episode at the same
+step, so both show the same phase of the task. For online queries, ``candidates`` > 1 labels
+the pairs the reward ensemble disagrees on most among ``candidates`` times as many (Christiano et
+al. 2017). A labeller sees segments only; none of this uses the reward.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+import torch
+
+from prefpipe.data import DataError, Rollouts, Segments
+from prefpipe.reward_model import RewardEnsemble, segment_returns
+
+Pairing = Literal["uniform", "same_time"]
+
+
+def segment_windows(rollouts: Rollouts, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """All k-step windows of all episodes, as ``(episode, start)`` arrays.
+
+    A window lies inside its episode, or, for a terminated episode, may run past its end into
+    absorbing steps as long as it holds at least one real step. Truncated episodes (time limit)
+    only give windows inside them, since the episode did not really end there.
+    """
+    eps, starts = [], []
+    for e in range(rollouts.n_episodes):
+        length = int(rollouts.length[e])
+        n = length if rollouts.terminated[e] else length - k + 1
+        if n > 0:
+            eps.append(np.full(n, e, dtype=np.int64))
+            starts.append(np.arange(n, dtype=np.int64))
+    if not eps:
+        raise DataError(f"no episode holds a window of {k} steps; lower segment_length")
+    return np.concatenate(eps), np.concatenate(starts)
+
+
+def sample_segments(
+    rollouts: Rollouts, k: int, n: int, rng: np.random.Generator, end_fraction: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` windows drawn uniformly at random (with replacement) from :func:`segment_windows`;
+    with ``end_fraction`` > 0, that share of them (in expectation) from the windows that hold a
+    terminated episode's last step (none there: all uniform)."""
+    eps, starts = segment_windows(rollouts, k)
+    pick = rng.integers(0, len(eps), size=n)
+    if end_fraction > 0:
+        last = rollouts.length[eps] - 1
+        ends = np.flatnonzero(rollouts.terminated[eps] & (starts <= last) & (starts + k > last))
+        if len(ends):
+            swap = rng.random(n) < end_fraction
+            pick[swap] = ends[rng.integers(0, len(ends), size=int(swap.sum()))]
+    return eps[pick], starts[pick]
+
+
+def make_queries(
+    rollouts: Rollouts,
+    k: int,
+    n_queries: int,
+    rounds: int,
+    rng: np.random.Generator,
+    first_id: int = 0,
+    end_fraction: float = 0.0,
+    pairing: Pairing = "uniform",
+) -> pd.DataFrame:
+    """Pairs of random segments (:func:`sample_segments`), numbered and split into rounds.
+
+    Returns:
+        A table with columns query_id, round, episode_a, start_a, episode_b, start_b.
+    """
+    ep, st = sample_segments(rollouts, k, 2 * n_queries, rng, end_fraction)
+    if pairing == "same_time":
+        ep, st = _pair_same_time(rollouts, k, ep, st, rng)
+    ids = np.arange(first_id, first_id + n_queries, dtype=np.int64)
+    return pd.DataFrame(
+        {
+            "query_id": ids,
+            "round": (np.arange(n_queries) * rounds // n_queries).astype(np.int64),
+            "episode_a": ep[0::2],
+            "start_a": st[0::2],
+            "episode_b": ep[1::2],
+            "start_b": st[1::2],
+        }
+    )
+
+
+def query_segments(rollouts: Rollouts, queries: pd.DataFrame, k: int) -> tuple[Segments, Segments]:
+    """The two segments of every query, in table order.
+
+    Raises:
+        DataError: naming the first query whose segment lies outside the rollouts.
+    """
+    for side in ("a", "b"):
+        ep = queries[f"episode_{side}"].to_numpy()
+        st = queries[f"start_{side}"].to_numpy()
+        ok = (ep >= 0) & (ep < rollouts.n_episodes)
+        ok[ok] &= (st[ok] >= 0) & (st[ok] < rollouts.length[ep[ok]])
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            raise DataError(
+                f"query {queries['query_id'].iloc[i]}: episode_{side} = {ep[i]}, start_{side} = "
+                f"{st[i]} lies outside the rollouts ({rollouts.n_episodes} episodes)"
+            )
+    return (
+        Segments.gather(
+            rollouts, queries["episode_a"].to_numpy(), queries["start_a"].to_numpy(), k
+        ),
+        Segments.gather(
+            rollouts, queries["episode_b"].to_numpy(), queries["start_b"].to_numpy(), k
+        ),
+    )
+
+
+def _pair_same_time(
+    rollouts: Rollouts, k: int, ep: np.ndarray, st: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Re-draws each query's second window from another episode at the first one's start step
+    (the same phase of the task); where no other episode has a window there, the first draw
+    stays."""
+    ep, st = ep.copy(), st.copy()
+    eps_all, starts_all = segment_windows(rollouts, k)
+    order = np.lexsort((eps_all, starts_all))
+    s_sorted = starts_all[order]
+    for i in range(1, len(ep), 2):
+        t = st[i - 1]
+        lo, hi = np.searchsorted(s_sorted, t, "left"), np.searchsorted(s_sorted, t, "right")
+        cand = eps_all[order[lo:hi]]
+        cand = cand[cand != ep[i - 1]]
+        if len(cand):
+            ep[i], st[i] = cand[rng.integers(0, len(cand))], t
+    return ep, st
+
+
+def pair_disagreement(model: RewardEnsemble, a: Segments, b: Segments) -> np.ndarray:
+    """``[Q]``: the std over ensemble members of the Bradley-Terry p(a > b)."""
+    with torch.no_grad():
+        diff = segment_returns(model, a, members=True) - segment_returns(model, b, members=True)
+        return torch.sigmoid(diff).std(dim=0).numpy()
+
+
+def most_disputed(model: RewardEnsemble, a: Segments, b: Segments, n: int) -> np.ndarray:
+    """Indices (in order) of the ``n`` pairs with the highest :func:`pair_disagreement`."""
+    return np.sort(np.argsort(-pair_disagreement(model, a, b), kind="stable")[:n])
+
+
+def take(seg: Segments, idx: np.ndarray) -> Segments:
+    """The segments at ``idx``."""
+    return Segments(seg.obs_act[idx], seg.mask[idx], seg.env_reward[idx], seg.features[idx])
