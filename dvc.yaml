@@ -1,14 +1,15 @@
 # prefpipe pipeline. Every path lives here and reaches a stage as an option.
 # One name per item, the one DVC gives it: upstream items are <task>-<seed> (train_baseline@lunar-0),
 # sweep and evaluate items <task>-<Omega_H>-<seed> (sweep@lunar-0.25-0); their paths use the same
-# name. Each stage's deps list exactly the code its command imports (tests/test_dvc_deps.py).
+# name. Each stage runs `python -m stages.cli <command>` (the workspace's own code, never an installed
+# copy) and its deps list exactly the code that command imports (tests/test_dvc_deps.py).
 stages:
   train_baseline:
     matrix:
       task: ${tasks}
       seed: ${seeds}
     cmd: >-
-      prefpipe train-baseline --params params.yaml --task ${item.task} --seed ${item.seed}
+      python -m stages.cli train-baseline --params params.yaml --task ${item.task} --seed ${item.seed}
       --out data/baseline/${item.task}-${item.seed}
       --curve reports/plots/train_baseline/${item.task}-${item.seed}.tsv
       --metrics reports/metrics/train_baseline/${item.task}-${item.seed}.json
@@ -66,7 +67,7 @@ stages:
       task: ${tasks}
       seed: ${seeds}
     cmd: >-
-      prefpipe sample-rollouts --params params.yaml --task ${item.task}
+      python -m stages.cli sample-rollouts --params params.yaml --task ${item.task}
       --baseline data/baseline/${item.task}-${item.seed}
       --out data/rollouts/${item.task}-${item.seed}.npz
       --metrics reports/metrics/sample_rollouts/${item.task}-${item.seed}.json
@@ -111,7 +112,7 @@ stages:
       task: ${tasks}
       seed: ${seeds}
     cmd: >-
-      prefpipe make-queries --params params.yaml --task ${item.task} --seed ${item.seed}
+      python -m stages.cli make-queries --params params.yaml --task ${item.task} --seed ${item.seed}
       --rollouts data/rollouts/${item.task}-${item.seed}.npz
       --out data/queries/${item.task}-${item.seed}.parquet
       --metrics reports/metrics/make_queries/${item.task}-${item.seed}.json
@@ -147,7 +148,7 @@ stages:
     foreach: ${tasks}
     do:
       cmd: >-
-        prefpipe render-queries --params params.yaml --task ${item}
+        python -m stages.cli render-queries --params params.yaml --task ${item}
         --rollouts data/rollouts/${item}-${human.seed}.npz
         --queries data/queries/${item}-${human.seed}.parquet
         --out data/clips/${item} --metrics reports/metrics/render_queries/${item}.json
@@ -192,7 +193,7 @@ stages:
     foreach: ${tasks}
     do:
       cmd: >-
-        prefpipe export-hits --params params.yaml --task ${item}
+        python -m stages.cli export-hits --params params.yaml --task ${item}
         --queries data/queries/${item}-${human.seed}.parquet --out data/hits/${item}
         --metrics reports/metrics/export_hits/${item}.json
       deps:
@@ -234,7 +235,7 @@ stages:
       task: ${tasks}
       seed: ${seeds}
     cmd: >-
-      prefpipe label make --params params.yaml --task ${item.task} --seed ${item.seed}
+      python -m stages.cli label make --params params.yaml --task ${item.task} --seed ${item.seed}
       --rollouts data/rollouts/${item.task}-${item.seed}.npz
       --queries data/queries/${item.task}-${item.seed}.parquet
       --human data/human/${item.task} --out data/labels/${item.task}-${item.seed}
@@ -287,7 +288,7 @@ stages:
     foreach: ${tasks}
     do:
       cmd: >-
-        prefpipe ztest --params params.yaml --task ${item}
+        python -m stages.cli ztest --params params.yaml --task ${item}
         --labels data/labels/${item}-${human.seed}
         --metrics reports/metrics/ztest/${item}.json
       deps:
@@ -322,7 +323,7 @@ stages:
       task: ${tasks}
       seed: ${seeds}
     cmd: >-
-      prefpipe fit-reward --params params.yaml --task ${item.task} --seed ${item.seed}
+      python -m stages.cli fit-reward --params params.yaml --task ${item.task} --seed ${item.seed}
       --rollouts data/rollouts/${item.task}-${item.seed}.npz
       --queries data/queries/${item.task}-${item.seed}.parquet
       --labels data/labels/${item.task}-${item.seed}/labels.parquet
@@ -380,7 +381,7 @@ stages:
       omega: ${omegas}
       seed: ${seeds}
     cmd: >-
-      prefpipe sweep --params params.yaml --task ${item.task}
+      python -m stages.cli sweep --params params.yaml --task ${item.task}
       --omega-human ${item.omega} --seed ${item.seed}
       --baseline data/baseline/${item.task}-${item.seed}
       --reward data/reward/${item.task}-${item.seed}.pt
@@ -455,7 +456,7 @@ stages:
       task: ${tasks}
       seed: ${seeds}
     cmd: >-
-      prefpipe evaluate --params params.yaml --task ${item.task} --seed ${item.seed}
+      python -m stages.cli evaluate --params params.yaml --task ${item.task} --seed ${item.seed}
       --policy data/baseline/${item.task}-${item.seed}
       --baseline data/baseline/${item.task}-${item.seed}
       --reward data/reward/${item.task}-${item.seed}.pt
@@ -516,7 +517,7 @@ stages:
       omega: ${omegas}
       seed: ${seeds}
     cmd: >-
-      prefpipe evaluate --params params.yaml --task ${item.task}
+      python -m stages.cli evaluate --params params.yaml --task ${item.task}
       --omega-human ${item.omega} --seed ${item.seed}
       --policy data/sweep/${item.task}-${item.omega}-${item.seed}
       --baseline data/baseline/${item.task}-${item.seed}
@@ -575,7 +576,7 @@ stages:
 
   report:
     cmd: >-
-      prefpipe report --params params.yaml --out reports/index.html
+      python -m stages.cli report --params params.yaml --out reports/index.html
       --metrics reports/metrics/report.json --checks reports/metrics/checks.json
       --summary-pattern "reports/metrics/summary/{task}.json"
       --metrics-pattern "reports/metrics/{stage}/{item}.json"

@@ -8,7 +8,8 @@ import typer
 
 from prefpipe.pipeline.evaluate import evaluate_policy
 from prefpipe.pipeline.items import SweepItem, sweep_item
-from stages.common import (
+
+from .common import (
     PARAMS,
     InDir,
     InFile,

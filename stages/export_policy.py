@@ -14,7 +14,8 @@ import typer
 from prefpipe.policy_io import export_sb3_zip
 from prefpipe.tasks import get_task
 from prefpipe.training import make_venv
-from stages.common import PARAMS, InDir, ParamsOpt, TaskOpt, load, stage_errors
+
+from .common import PARAMS, InDir, ParamsOpt, TaskOpt, load, stage_errors
 
 app = typer.Typer()
 

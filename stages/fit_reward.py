@@ -5,7 +5,8 @@ from __future__ import annotations
 import typer
 
 from prefpipe.pipeline.reward import fit_human_reward
-from stages.common import (
+
+from .common import (
     PARAMS,
     InDir,
     InFile,

@@ -8,7 +8,8 @@ from typing import Annotated
 import typer
 
 from prefpipe.pipeline.labels import label_queries
-from stages.common import (
+
+from .common import (
     PARAMS,
     InDir,
     InFile,

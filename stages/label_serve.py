@@ -9,7 +9,8 @@ from typing import Annotated
 import typer
 
 from prefpipe.pipeline.queries import load_queries
-from stages.common import PARAMS, ParamsOpt, TaskOpt, load, stage_errors
+
+from .common import PARAMS, ParamsOpt, TaskOpt, load, stage_errors
 
 group_app = typer.Typer()
 """The ``label`` group's commands from this file (stages/cli.py joins the group)."""

@@ -5,7 +5,8 @@ from __future__ import annotations
 import typer
 
 from prefpipe.pipeline.queries import build_queries
-from stages.common import (
+
+from .common import (
     PARAMS,
     InFile,
     OutPath,

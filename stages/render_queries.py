@@ -5,7 +5,8 @@ from __future__ import annotations
 import typer
 
 from prefpipe.pipeline.render import render_queries
-from stages.common import PARAMS, InFile, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+
+from .common import PARAMS, InFile, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
 
 app = typer.Typer()
 

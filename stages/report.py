@@ -10,7 +10,8 @@ import typer
 from prefpipe.config import Params
 from prefpipe.io import write_metrics
 from prefpipe.report import ReportPaths, build_report
-from stages.common import PARAMS, OutPath, ParamsOpt, load, run_stage, stage_errors
+
+from .common import PARAMS, OutPath, ParamsOpt, load, run_stage, stage_errors
 
 app = typer.Typer()
 

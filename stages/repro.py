@@ -21,7 +21,7 @@ from prefpipe.repro import (
 app = typer.Typer()
 
 WORKER = Worker(
-    argv=(PYTHON, "-m", "stages.cli", "repro-item"),
+    argv=(PYTHON, "-m", "prefpipe_stages.cli", "repro-item"),
     code=("stages", "prefpipe", "pyproject.toml"),
 )
 """How `prefpipe repro --no-shared-fs` starts a worker (`repro-item` below) and where the code

@@ -5,7 +5,8 @@ from __future__ import annotations
 import typer
 
 from prefpipe.pipeline.rollouts import sample_rollouts
-from stages.common import PARAMS, InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
+
+from .common import PARAMS, InDir, OutPath, ParamsOpt, TaskOpt, load, run_stage, stage_errors
 
 app = typer.Typer()
 

@@ -8,7 +8,8 @@ import typer
 
 from prefpipe.pipeline.items import sweep_item
 from prefpipe.pipeline.sweep import train_sweep_policy
-from stages.common import (
+
+from .common import (
     PARAMS,
     InDir,
     InFile,

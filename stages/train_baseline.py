@@ -5,7 +5,8 @@ from __future__ import annotations
 import typer
 
 from prefpipe.pipeline.baseline import train_baseline
-from stages.common import (
+
+from .common import (
     PARAMS,
     OutPath,
     ParamsOpt,

@@ -122,8 +122,8 @@ def _stage_deps() -> dict[str, tuple[Path, list[str]]]:
     out = {}
     for name, st in stages.items():
         body = st.get("do", st)
-        m = re.search(r"prefpipe ([a-z-]+(?: [a-z-]+)?)", body["cmd"])
-        assert m, f"dvc.yaml: stage {name}: its cmd does not run a prefpipe command"
+        m = re.search(r"^python -m stages\.cli ([a-z-]+(?: [a-z-]+)?)", body["cmd"])
+        assert m, f"dvc.yaml: stage {name}: its cmd does not run `python -m stages.cli`"
         from stages.cli import _modules
 
         (module,) = _modules(m.group(1).split())
