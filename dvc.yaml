@@ -42,6 +42,7 @@ stages:
       - stages/train_baseline.py
     params:
       - baseline
+      - queries
       - reward_model
       - task.${item.task}.ppo
       - task.${item.task}.baseline_reward
@@ -329,6 +330,7 @@ stages:
       --labels data/labels/${item.task}-${item.seed}/labels.parquet
       --baseline data/baseline/${item.task}-${item.seed}
       --out data/reward/${item.task}-${item.seed}.pt
+      --out-beta data/reward_beta/${item.task}-${item.seed}.pt
       --metrics reports/metrics/fit_reward/${item.task}-${item.seed}.json
     deps:
       - prefpipe/__init__.py
@@ -343,6 +345,7 @@ stages:
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/oracles.py
       - prefpipe/pipeline/queries.py
       - prefpipe/pipeline/reward.py
       - prefpipe/pipeline/rollouts.py
@@ -365,6 +368,7 @@ stages:
       - data/labels/${item.task}-${item.seed}
     params:
       - reward_model
+      - queries
       - audit
       - task.${item.task}.ppo
       - task.${item.task}.segment_length
@@ -372,6 +376,7 @@ stages:
       - task.${item.task}.env_kwargs
     outs:
       - data/reward/${item.task}-${item.seed}.pt
+      - data/reward_beta/${item.task}-${item.seed}.pt
       - reports/metrics/fit_reward/${item.task}-${item.seed}.json:
           cache: false
 
@@ -385,6 +390,7 @@ stages:
       --omega-human ${item.omega} --seed ${item.seed}
       --baseline data/baseline/${item.task}-${item.seed}
       --reward data/reward/${item.task}-${item.seed}.pt
+      --reward-beta data/reward_beta/${item.task}-${item.seed}.pt
       --rollouts data/rollouts/${item.task}-${item.seed}.npz
       --queries data/queries/${item.task}-${item.seed}.parquet
       --labels data/labels/${item.task}-${item.seed}/labels.parquet
@@ -423,12 +429,14 @@ stages:
       - stages/sweep.py
       - data/baseline/${item.task}-${item.seed}
       - data/reward/${item.task}-${item.seed}.pt
+      - data/reward_beta/${item.task}-${item.seed}.pt
       - data/rollouts/${item.task}-${item.seed}.npz
       - data/queries/${item.task}-${item.seed}.parquet
       - data/labels/${item.task}-${item.seed}
     params:
       - sweep
       - label
+      - queries
       - reward_model
       - task.${item.task}.ppo
       - task.${item.task}.label_source
@@ -458,8 +466,8 @@ stages:
     cmd: >-
       python -m stages.cli evaluate --params params.yaml --task ${item.task} --seed ${item.seed}
       --policy data/baseline/${item.task}-${item.seed}
-      --baseline data/baseline/${item.task}-${item.seed}
       --reward data/reward/${item.task}-${item.seed}.pt
+      --reward-beta data/reward_beta/${item.task}-${item.seed}.pt
       --metrics reports/metrics/evaluate_baseline/${item.task}-${item.seed}.json
       --recording reports/recordings/baseline/${item.task}-${item.seed}.rrd
       --filmstrip reports/media/evaluate_baseline/${item.task}-${item.seed}.png
@@ -498,6 +506,7 @@ stages:
       - stages/evaluate.py
       - data/baseline/${item.task}-${item.seed}
       - data/reward/${item.task}-${item.seed}.pt
+      - data/reward_beta/${item.task}-${item.seed}.pt
     params:
       - evaluate
       - task.${item.task}.ppo
@@ -520,8 +529,8 @@ stages:
       python -m stages.cli evaluate --params params.yaml --task ${item.task}
       --omega-human ${item.omega} --seed ${item.seed}
       --policy data/sweep/${item.task}-${item.omega}-${item.seed}
-      --baseline data/baseline/${item.task}-${item.seed}
       --reward data/reward/${item.task}-${item.seed}.pt
+      --reward-beta data/reward_beta/${item.task}-${item.seed}.pt
       --metrics reports/metrics/evaluate/${item.task}-${item.omega}-${item.seed}.json
       --recording reports/recordings/${item.task}-${item.omega}-${item.seed}.rrd
       --filmstrip reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.png
@@ -559,8 +568,9 @@ stages:
       - stages/common.py
       - stages/evaluate.py
       - data/sweep/${item.task}-${item.omega}-${item.seed}
-      - data/baseline/${item.task}-${item.seed}
       - data/reward/${item.task}-${item.seed}.pt
+      - data/reward_beta/${item.task}-${item.seed}.pt
+      - data/reward_beta/${item.task}-${item.seed}.pt
     params:
       - evaluate
       - task.${item.task}.ppo

@@ -69,15 +69,21 @@ reward_model:
   weight_decay: 1.0e-5
   val_fraction: 0.2
   noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
+  beta_refit_queries: 600   # fit_reward: refit R^_beta on this many queries of the rollouts
   seed: 0
-rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0]}
-queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.0, pairing: uniform}
+# 60 episodes of pi_beta as it is, 60 with action noise 1.0 (they also crash and fall), so the
+# queries show every kind of ending (measured on LunarLander: issue 9's runs, README).
+rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0, 1.0]}
+# 20% of segments hold an episode's end; the two segments of a pair start at the same step of
+# their episodes; every episode is drawn equally often (also for online queries).
+queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.2, pairing: same_time,
+          episode_uniform: true}
 label: {error_rate: 0.1, seed: 0}   # the synthetic oracle's noise; who labels: label_source
 sweep:
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400,
            candidates: 1}
-  standardize: false
-  critic_warmup_steps: 0
+  standardize: true         # each learned reward to mean 0, std 1 on pi_beta's rollouts before Omega
+  critic_warmup_steps: 49152 # value function only, on the new reward, before the actor moves
   pessimism: 0.0
 human:
   aggregate: majority        # majority | mean: several workers' answers -> one label

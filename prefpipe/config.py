@@ -126,6 +126,8 @@ class RewardModelConfig(Section):
     val_fraction: Annotated[Float, UNIT_CO]
     noise_prob: Annotated[Float, UNIT_CO]
     """Chance that an answer is uniformly random, in the Bradley-Terry likelihood."""
+    beta_refit_queries: Annotated[int, GE0]
+    """fit_reward refits R^_beta on this many error-free queries of the rollouts (0: none)."""
     seed: int
 
 
@@ -156,6 +158,8 @@ class QueriesConfig(Section):
     query the pipeline cuts, online ones included)."""
     pairing: Literal["uniform", "same_time"]
     """``same_time``: the second segment of a query starts at the same step as the first."""
+    episode_uniform: bool
+    """Draw each episode equally often (then a window in it) instead of each window."""
 
     @model_validator(mode="after")
     def _rounds_in_range(self) -> Self:

@@ -44,13 +44,23 @@ def segment_windows(rollouts: Rollouts, k: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def sample_segments(
-    rollouts: Rollouts, k: int, n: int, rng: np.random.Generator, end_fraction: float = 0.0
+    rollouts: Rollouts,
+    k: int,
+    n: int,
+    rng: np.random.Generator,
+    end_fraction: float = 0.0,
+    episode_uniform: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` windows drawn uniformly at random (with replacement) from :func:`segment_windows`;
-    with ``end_fraction`` > 0, that share of them (in expectation) from the windows that hold a
-    terminated episode's last step (none there: all uniform)."""
+    """``n`` windows drawn at random (with replacement) from :func:`segment_windows`: uniformly,
+    or (``episode_uniform``) each episode equally likely and then a window in it, so that short
+    episodes (crashes) weigh as much as long ones; with ``end_fraction`` > 0, that share of them
+    (in expectation) from the windows that hold a terminated episode's last step."""
     eps, starts = segment_windows(rollouts, k)
-    pick = rng.integers(0, len(eps), size=n)
+    if episode_uniform:
+        w = 1.0 / np.bincount(eps, minlength=rollouts.n_episodes).astype(np.float64)[eps]
+        pick = rng.choice(len(eps), size=n, p=w / w.sum())
+    else:
+        pick = rng.integers(0, len(eps), size=n)
     if end_fraction > 0:
         last = rollouts.length[eps] - 1
         ends = np.flatnonzero(rollouts.terminated[eps] & (starts <= last) & (starts + k > last))
@@ -69,13 +79,14 @@ def make_queries(
     first_id: int = 0,
     end_fraction: float = 0.0,
     pairing: Pairing = "uniform",
+    episode_uniform: bool = False,
 ) -> pd.DataFrame:
     """Pairs of random segments (:func:`sample_segments`), numbered and split into rounds.
 
     Returns:
         A table with columns query_id, round, episode_a, start_a, episode_b, start_b.
     """
-    ep, st = sample_segments(rollouts, k, 2 * n_queries, rng, end_fraction)
+    ep, st = sample_segments(rollouts, k, 2 * n_queries, rng, end_fraction, episode_uniform)
     if pairing == "same_time":
         ep, st = _pair_same_time(rollouts, k, ep, st, rng)
     ids = np.arange(first_id, first_id + n_queries, dtype=np.int64)

@@ -145,6 +145,7 @@ class PreferenceLearner:
     end_fraction: float = 0.0
     """Share of segments drawn from windows holding a terminated episode's end (``queries``)."""
     pairing: Pairing = "uniform"
+    episode_uniform: bool = False
     candidates: int = 1
     """> 1: label the ``n`` most disputed of ``candidates * n`` random pairs."""
     seg_a: list[Segments] = field(default_factory=list)
@@ -165,7 +166,15 @@ class PreferenceLearner:
         """Cuts ``n`` segment pairs from ``rollouts`` (random, or the most disputed of
         ``candidates * n`` random ones) and labels them."""
         q = make_queries(
-            rollouts, self.k, n * self.candidates, 1, rng, 0, self.end_fraction, self.pairing
+            rollouts,
+            self.k,
+            n * self.candidates,
+            1,
+            rng,
+            0,
+            self.end_fraction,
+            self.pairing,
+            self.episode_uniform,
         )
         a, b = query_segments(rollouts, q, self.k)
         if self.candidates > 1:

@@ -29,12 +29,11 @@ task:
 baseline:
   initial_queries: 10
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20}
-reward_model: {hidden: [16, 16], ensemble_size: 2, epochs: 2, refit_epochs: 1}
+reward_model: {hidden: [16, 16], ensemble_size: 2, epochs: 2, refit_epochs: 1, beta_refit_queries: 5}
 rollouts: {episodes: 2, deterministic: false, action_noise: [0.0, 0.5]}
-queries: {n_queries: 20, rounds: 2, end_fraction: 0.3, pairing: same_time}
+queries: {n_queries: 20, rounds: 2, end_fraction: 0.3}
 sweep:
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 30, candidates: 3}
-  standardize: true
   critic_warmup_steps: 256
   pessimism: 1.0
 evaluate: {episodes: 2}

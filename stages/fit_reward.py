@@ -31,10 +31,12 @@ def main(
     labels: InFile,
     baseline: InDir,
     out: OutPath,
+    out_beta: OutPath,
     metrics: OutPath,
     params: ParamsOpt = PARAMS,
 ) -> None:
-    """Reward ensemble (torch state dict) at OUT; held-out accuracy in METRICS."""
+    """R^_H at OUT and R^_beta as the sweep mixes it at OUT_BETA (torch state dicts); held-out
+    accuracy and the learned-reward audit in METRICS."""
     with stage_errors():
         p = load(params, task)
         run_stage(
@@ -49,4 +51,5 @@ def main(
             labels,
             baseline,
             out,
+            out_beta,
         )

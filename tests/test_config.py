@@ -170,7 +170,7 @@ def test_nan_written_in_yaml_is_refused(tmp_path: Path) -> None:
     ("path", "allowed"),
     [
         ((), "audit, baseline, evaluate, human"),
-        (("sweep",), "online"),
+        (("sweep",), "critic_warmup_steps, online, pessimism, standardize"),
         (("task", "lunar", "ppo"), "batch_size, clip_range, ent_coef"),
     ],
 )

@@ -69,3 +69,13 @@ def test_the_most_disputed_pairs_are_those_the_members_disagree_on() -> None:
         for p in model.parameters():
             p.zero_()
     assert np.allclose(pair_disagreement(model, a, b), 0)  # identical members: no dispute
+
+
+def test_episode_uniform_draws_every_episode_equally_often() -> None:
+    r = make_rollouts(
+        np.random.default_rng(0), lengths=(300, 30, 40), terminated=(True, False, True)
+    )
+    ep, _ = sample_segments(r, 10, 30_000, np.random.default_rng(2), episode_uniform=True)
+    np.testing.assert_allclose(np.bincount(ep, minlength=3) / len(ep), [1 / 3] * 3, atol=0.01)
+    ep, _ = sample_segments(r, 10, 30_000, np.random.default_rng(2))  # window-uniform: long wins
+    assert np.bincount(ep, minlength=3)[0] / len(ep) > 0.8

@@ -58,6 +58,7 @@ def train_baseline(
         cfg.segment_length,
         end_fraction=params.queries.end_fraction,
         pairing=params.queries.pairing,
+        episode_uniform=params.queries.episode_uniform,
         candidates=bl.online.candidates,
     )
     estimated = cfg.baseline_reward == "estimated"

@@ -12,7 +12,7 @@ from prefpipe.config import Params
 from prefpipe.data import Episode
 from prefpipe.filmstrip import render_filmstrip
 from prefpipe.pipeline.items import SweepItem
-from prefpipe.pipeline.models import baseline_reward_fn, horizon, load_reward
+from prefpipe.pipeline.models import horizon, learned_reward_fn, load_reward
 from prefpipe.pipeline.rollouts import run_policy
 from prefpipe.recording import record_episodes
 from prefpipe.tasks import get_task
@@ -23,8 +23,8 @@ def evaluate_policy(
     params: Params,
     item: SweepItem,
     policy_dir: Path,
-    baseline_dir: Path,
     reward_human: Path,
+    reward_beta: Path,
     recording_path: Path | None,
     filmstrip_path: Path | None = None,
     clip_path: Path | None = None,
@@ -41,7 +41,7 @@ def evaluate_policy(
     # The Pareto view needs one yardstick for every policy: the fit_reward stage's R^_H (each
     # sweep item refits its own copy online, which would make J_H incomparable across Omegas).
     r_human = LearnedReward(load_reward(reward_human, params, item.task))
-    r_beta = baseline_reward_fn(params, item.task, baseline_dir)
+    r_beta = learned_reward_fn(params, item.task, reward_beta)
     limit = horizon(task, cfg)
     per_ep = []
     learned: list[dict[str, np.ndarray]] = []

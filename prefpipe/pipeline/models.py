@@ -47,9 +47,8 @@ def load_reward(path: Path, params: Params, task_name: str) -> RewardEnsemble:
     return RewardEnsemble.load(path, input_dim(task, params.task_config(task_name)))
 
 
-def baseline_reward_fn(
-    params: Params, task_name: str, baseline_dir: Path, pessimism: float = 0.0
+def learned_reward_fn(
+    params: Params, task_name: str, path: Path, pessimism: float = 0.0
 ) -> RewardFn:
-    """R^_beta, the baseline stage's tanh reward model (see :class:`LearnedReward`)."""
-    model = load_reward(baseline_dir / REWARD_BETA_FILE, params, task_name)
-    return LearnedReward(model, pessimism)
+    """A saved tanh reward model as a reward function (see :class:`LearnedReward`)."""
+    return LearnedReward(load_reward(path, params, task_name), pessimism)

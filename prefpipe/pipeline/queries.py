@@ -26,7 +26,9 @@ def build_queries(
     rollouts = Rollouts.load(rollouts_path)
     rng = np.random.default_rng(q.seed + seed)
     k = cfg.segment_length
-    table = make_queries(rollouts, k, q.n_queries, q.rounds, rng, 0, q.end_fraction, q.pairing)
+    table = make_queries(
+        rollouts, k, q.n_queries, q.rounds, rng, 0, q.end_fraction, q.pairing, q.episode_uniform
+    )
     write_table(table, out_path)
     return {"queries": len(table), "rounds": q.rounds}
 

@@ -12,11 +12,13 @@ from prefpipe.audit import audit_reward
 from prefpipe.config import Params
 from prefpipe.data import Rollouts
 from prefpipe.pairs import query_segments
-from prefpipe.pipeline.models import baseline_reward_fn, horizon, new_model
+from prefpipe.pipeline.models import REWARD_BETA_FILE, horizon, load_reward, new_model
+from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.pipeline.queries import load_labelled
 from prefpipe.pipeline.rollouts import run_policy
 from prefpipe.reward_model import RewardEnsemble, fit_reward_model
 from prefpipe.tasks import get_task
+from prefpipe.training import PreferenceLearner
 from prefpipe.wrappers import LearnedReward, RewardFn, episode_returns
 
 
@@ -29,9 +31,13 @@ def fit_human_reward(
     labels_path: Path,
     baseline_dir: Path,
     out_path: Path,
+    out_beta_path: Path,
 ) -> dict[str, Any]:
     """Step 5: R^_H, an ensemble of tanh MLPs fitted with the Bradley-Terry loss (initialised
-    and shuffled with ``reward_model.seed + seed``)."""
+    and shuffled with ``reward_model.seed + seed``), into ``out_path``; and R^_beta as the sweep
+    mixes it, into ``out_beta_path``: the baseline stage's, refitted on
+    ``reward_model.beta_refit_queries`` error-free queries of these rollouts (their noisy
+    episodes show the endings pi_beta's training rarely did)."""
     torch.set_num_threads(1)  # measured fastest on 2 cores for these small nets
     cfg = params.task_config(task_name)
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
@@ -48,8 +54,12 @@ def fit_human_reward(
         np.random.default_rng(fit_seed),
         epochs=params.reward_model.epochs,
     )
-    audit = audit_rewards(params, task_name, seed, baseline_dir, LearnedReward(model))
+    r_beta, beta_fit = refit_baseline_reward(params, task_name, seed, rollouts, baseline_dir)
+    audit = audit_rewards(
+        params, task_name, seed, baseline_dir, LearnedReward(model), LearnedReward(r_beta)
+    )
     model.save(out_path, meta={"task": task_name, "kind": "human", "queries": len(labels)})
+    r_beta.save(out_beta_path, meta={"task": task_name, "kind": "beta", **beta_fit})
     return {
         "queries": len(labels),
         "train_accuracy": res.train_accuracy,
@@ -57,12 +67,43 @@ def fit_human_reward(
         "n_val": res.n_val,
         "train_loss": res.train_loss,
         **reward_sign_stats(model, rollouts),
+        **{f"beta_refit_{k}": v for k, v in beta_fit.items()},
         **audit,
     }
 
 
+def refit_baseline_reward(
+    params: Params, task_name: str, seed: int, rollouts: Rollouts, baseline_dir: Path
+) -> tuple[RewardEnsemble, dict[str, float]]:
+    """The baseline stage's R^_beta, warm-start refitted on ``beta_refit_queries`` queries of
+    ``rollouts`` labelled by the 0%-error heuristic on R_beta (none: as it is)."""
+    rm = params.reward_model
+    model = load_reward(baseline_dir / REWARD_BETA_FILE, params, task_name)
+    if rm.beta_refit_queries == 0:
+        return model, {}
+    q = params.queries
+    learner = PreferenceLearner(
+        model,
+        oracle_for(get_task(task_name), params, baseline=True),
+        rm,
+        params.task_config(task_name).segment_length,
+        end_fraction=q.end_fraction,
+        pairing=q.pairing,
+        episode_uniform=q.episode_uniform,
+    )
+    rng = np.random.default_rng([rm.seed + seed, 1])
+    learner.query(rollouts, rm.beta_refit_queries, rng)
+    res = learner.fit(rng, rm.epochs, normalize=False, step=0)
+    return model, {"queries": rm.beta_refit_queries, "val_accuracy": res.val_accuracy}
+
+
 def audit_rewards(
-    params: Params, task_name: str, seed: int, baseline_dir: Path, r_human: RewardFn
+    params: Params,
+    task_name: str,
+    seed: int,
+    baseline_dir: Path,
+    r_human: RewardFn,
+    r_beta: RewardFn,
 ) -> dict[str, Any]:
     """The audit (:mod:`prefpipe.audit`) of R^_H against the oracle's R_H and of R^_beta
     against the env reward, on held-out episodes of a random policy, pi_beta and pi_beta with
@@ -88,7 +129,7 @@ def audit_rewards(
     )
     beta = audit_reward(
         task,
-        baseline_reward_fn(params, task_name, baseline_dir),
+        r_beta,
         lambda ep: float(ep.env_reward.sum()),
         episodes,
         limit,

@@ -13,7 +13,7 @@ from prefpipe.io import atomic_path, write_tsv
 from prefpipe.pairs import query_segments
 from prefpipe.pipeline.curves import curve_rows, tail_stats
 from prefpipe.pipeline.items import SweepItem, label_source
-from prefpipe.pipeline.models import baseline_reward_fn, load_reward
+from prefpipe.pipeline.models import learned_reward_fn, load_reward
 from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.pipeline.queries import load_labelled
 from prefpipe.policy_io import load_policy, save_policy
@@ -37,6 +37,7 @@ def train_sweep_policy(
     item: SweepItem,
     baseline_dir: Path,
     reward_human: Path,
+    reward_beta: Path,
     rollouts_path: Path,
     queries_path: Path,
     labels_path: Path,
@@ -59,7 +60,7 @@ def train_sweep_policy(
     sw = params.sweep
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
     r_human = load_reward(reward_human, params, item.task)
-    beta_fn: RewardFn = baseline_reward_fn(params, item.task, baseline_dir, sw.pessimism)
+    beta_fn: RewardFn = learned_reward_fn(params, item.task, reward_beta, sw.pessimism)
     human_fn: RewardFn = LearnedReward(r_human, sw.pessimism)
     if sw.standardize:  # each on its own data (pi_beta's rollouts), before Omega weighs them
         beta_fn = Standardized.fitted(beta_fn, rollouts.obs, rollouts.act)
@@ -86,6 +87,7 @@ def train_sweep_policy(
             cfg.segment_length,
             end_fraction=params.queries.end_fraction,
             pairing=params.queries.pairing,
+            episode_uniform=params.queries.episode_uniform,
             candidates=online.candidates,
         )
         a, b = query_segments(rollouts, joined, cfg.segment_length)

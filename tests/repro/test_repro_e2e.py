@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from prefpipe.profiles import profile_params
 from tests.repro.test_isolated import git
 from tests.test_e2e import _copy_repo, _sh
 
@@ -30,10 +31,9 @@ def _artifact_hashes(repo: Path) -> dict[str, str]:
 def _smoke_params(repo: Path, tasks: list[str]) -> None:
     """The smoke profile for fewer tasks: what is parallel here does not depend on which tasks
     run, and every task runs through the whole pipeline in tests/test_e2e.py (keeps CI short)."""
-    text = (repo / "profiles" / "smoke.yaml").read_text()
-    new = re.sub(r"(?m)^tasks: \[.*\]$", f"tasks: [{', '.join(tasks)}]", text)
-    assert new != text
-    (repo / "params.yaml").write_text(new)
+    data = profile_params(repo / "params.yaml", repo / "profiles" / "smoke.yaml")
+    data["tasks"] = tasks
+    (repo / "params.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
 
 
 def _n_matrix(repo: Path) -> int:

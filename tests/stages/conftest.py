@@ -107,6 +107,8 @@ def pipeline(workdir: Path) -> Path:
             d / "baseline",
             "--out",
             d / "rh.pt",
+            "--out-beta",
+            d / "rb.pt",
             "--metrics",
             d / "m_fit.json",
         ),

@@ -96,7 +96,7 @@ def _fit_reward(d: Path, inputs: dict[str, Path], out: Path) -> list[object]:
         "fit-reward", "--params", d / "params.yaml", "--task", "lunar", "--seed", 0,
         "--rollouts", inputs["rollouts"], "--queries", inputs["queries"],
         "--labels", inputs["labels"], "--baseline", d / "baseline",
-        "--out", out / "rh.pt", "--metrics", out / "m.json",
+        "--out", out / "rh.pt", "--out-beta", out / "rb.pt", "--metrics", out / "m.json",
     ]  # fmt: skip
 
 
@@ -104,6 +104,7 @@ def _sweep(d: Path, inputs: dict[str, Path], out: Path) -> list[object]:
     return [
         "sweep", "--params", d / "params.yaml", "--task", "lunar", "--omega-human", 1.0,
         "--seed", 0, "--baseline", d / "baseline", "--reward", inputs["reward"],
+        "--reward-beta", d / "rb.pt",
         "--rollouts", inputs["rollouts"], "--queries", inputs["queries"],
         "--labels", inputs["labels"], "--out", out / "sweep", "--curve", out / "c.tsv",
         "--metrics", out / "m.json",
