@@ -244,12 +244,13 @@ def collect_episodes(
     min_steps: int,
     deterministic: bool = False,
 ) -> None:
-    """Steps ``venv`` with ``model``'s policy until ``rec`` has recorded ``min_steps`` steps of
-    finished episodes (no learning)."""
+    """Steps ``venv`` with ``model``'s policy until ``min_steps`` steps of finished episodes
+    have been recorded (no learning). Counted on ``rec.curve`` (every finished episode), not on
+    ``rec.episodes``, which keeps only the latest ones: Hopper's random episodes are so short
+    that those never hold ``min_steps`` steps."""
     obs = venv.reset()
-    have = sum(len(e.env_reward) for e in rec.episodes)
-    target = have + min_steps
-    while sum(len(e.env_reward) for e in rec.episodes) < target:
+    first = len(rec.curve)
+    while sum(c["length"] for c in rec.curve[first:]) < min_steps:
         action, _ = model.predict(np.asarray(obs), deterministic=deterministic)
         obs, _, _, _ = venv.step(action)
 

@@ -199,3 +199,15 @@ def test_critic_warmup_moves_the_value_function_only() -> None:
             assert torch.equal(p, actor[n]), n
     assert any(not torch.equal(p, critic[n]) for n, p in pol.named_parameters() if n in critic)
     assert all(p.requires_grad for p in pol.parameters())
+
+
+def test_collect_episodes_ends_when_the_recorder_keeps_fewer_steps_than_asked() -> None:
+    """Hopper's random episodes are ~20 steps: 200 kept episodes hold fewer steps than asked."""
+    from prefpipe.training import collect_episodes
+
+    venv, rec = make_venv(LUNAR, TINY)
+    model = make_ppo(venv, TINY.ppo, seed=0)
+    seed_envs(venv, 0)
+    rec.episodes = type(rec.episodes)(maxlen=2)
+    collect_episodes(model, venv, rec, min_steps=600)
+    assert sum(c["length"] for c in rec.curve) >= 600 and len(rec.episodes) == 2
