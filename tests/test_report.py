@@ -7,6 +7,7 @@ import json
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -167,7 +168,7 @@ def test_checks_json_and_summaries(tree: Path) -> None:
 
 def test_dvc_metrics_show_of_the_summaries_fits_80_columns(tree: Path, tmp_path: Path) -> None:
     assert _run_stage(tree).exit_code == 0
-    dvc = shutil.which("dvc", path=str(ROOT / ".venv" / "bin")) or shutil.which("dvc")
+    dvc = shutil.which("dvc", path=str(Path(sys.executable).parent)) or shutil.which("dvc")
     assert dvc, "dvc not installed"
     repo = tmp_path / "dvcrepo"
     (repo / "reports/metrics").mkdir(parents=True)
@@ -248,7 +249,7 @@ TEMPLATE = ROOT / "dvc_plots" / "template.html"
 
 
 def _dvc() -> str:
-    dvc = shutil.which("dvc", path=str(ROOT / ".venv" / "bin")) or shutil.which("dvc")
+    dvc = shutil.which("dvc", path=str(Path(sys.executable).parent)) or shutil.which("dvc")
     assert dvc, "dvc not installed"
     return dvc
 
