@@ -34,6 +34,7 @@ stages:
       - prefpipe/reward_model.py
       - prefpipe/shapes.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/training.py
       - prefpipe/validation.py
       - prefpipe/wrappers.py
@@ -184,6 +185,7 @@ stages:
         - rollouts.seed
         - task.${item}.segment_length
         - task.${item}.clip_fps
+        - task.${item}.clip_every
         - task.${item}.env_kwargs
       outs:
         - data/clips/${item}
@@ -265,6 +267,7 @@ stages:
       - prefpipe/shapes.py
       - prefpipe/tables.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/validation.py
       - stages/__init__.py
       - stages/common.py
@@ -313,7 +316,7 @@ stages:
         - stages/ztest.py
         - data/labels/${item}-${human.seed}
       params:
-        - label.error_rate
+        - label
         - human.seed
       outs:
         - reports/metrics/ztest/${item}.json:
@@ -356,6 +359,7 @@ stages:
       - prefpipe/shapes.py
       - prefpipe/tables.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/training.py
       - prefpipe/validation.py
       - prefpipe/wrappers.py
@@ -421,6 +425,7 @@ stages:
       - prefpipe/shapes.py
       - prefpipe/tables.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/training.py
       - prefpipe/validation.py
       - prefpipe/wrappers.py

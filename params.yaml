@@ -15,6 +15,7 @@ task:
     sweep_steps: 200000
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
     clip_fps: 20             # clips of 2.5 s for a human (slowed down)
+    clip_every: 1            # every step is a frame
     preference_weight: 2.0   # R_H = R_beta + 2.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
     env_kwargs: {}
@@ -30,6 +31,7 @@ task:
     sweep_steps: 100000
     segment_length: 25       # 2.5 s at dt = 0.1 s
     clip_fps: 10             # real time: clips of 2.5 s
+    clip_every: 1
     preference_weight: 1.0   # R_H = R_beta + 1.0 * sfm_intensity per step
     tie_threshold: 0.1
     env_kwargs: {}
@@ -46,6 +48,7 @@ task:
     sweep_steps: 200000
     segment_length: 100      # 0.8 s at the env's 125 Hz: two or three hops
     clip_fps: 50             # clips of 2 s for a human (slowed down)
+    clip_every: 4            # 12.5 frames a second: MuJoCo frames cost 80 ms each here (EGL on a CPU)
     preference_weight: 5.0   # R_H = R_beta + 5.0 * height above 1.25 m (capped at 0.5 m)
     tie_threshold: 1.0
     env_kwargs: {}
@@ -58,7 +61,7 @@ baseline:
   # lunar and hopper; see profiles/paper.yaml).
   initial_queries: 200
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000,
-           candidates: 1}
+           selection: uniform, candidates: 1}
 reward_model:
   hidden: [256, 256, 256]
   ensemble_size: 3
@@ -78,10 +81,23 @@ rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0, 1.
 # their episodes; every episode is drawn equally often (also for online queries).
 queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.2, pairing: same_time,
           episode_uniform: true}
-label: {error_rate: 0.1, seed: 0}   # the synthetic oracle's noise; who labels: label_source
+# Simulated teachers (B-Pref, Lee et al. 2021) on R_H; who labels is per task (label_source).
+# beta: P(a) = sigmoid(beta (R(a) - R(b))), null = rational; gamma: myopic weight gamma^(H-1-k);
+# mistake: flip share; skip / equal: fractions of the mean segment return (equal null: the
+# task's tie_threshold). All label every query; `teacher` trains R^_H and answers online queries.
+label:
+  seed: 0
+  teacher: oracle
+  teachers:
+    oracle:     {beta: null, gamma: 1.0, mistake: 0.1, skip: 0.0, equal: null}   # the paper's
+    stochastic: {beta: 1.0, gamma: 1.0, mistake: 0.0, skip: 0.0, equal: 0.0}
+    myopic:     {beta: null, gamma: 0.9, mistake: 0.0, skip: 0.0, equal: 0.0}
+    skip:       {beta: null, gamma: 1.0, mistake: 0.0, skip: 0.1, equal: 0.0}
+    equal:      {beta: null, gamma: 1.0, mistake: 0.0, skip: 0.0, equal: 0.1}
+    mistake:    {beta: null, gamma: 1.0, mistake: 0.1, skip: 0.0, equal: 0.0}
 sweep:
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400,
-           candidates: 1}
+           selection: uniform, candidates: 1}
   standardize: true         # each learned reward to mean 0, std 1 on pi_beta's rollouts before Omega
   critic_warmup_steps: 49152 # value function only, on the new reward, before the actor moves
   pessimism: 0.0
@@ -94,5 +110,5 @@ human:
     can't tell if they seem equally good, and not comparable if the two clips show situations
     too different to compare.
   seed: 0                    # the run seed whose queries people label (one of seeds)
-evaluate: {episodes: 20, seed: 10000, deterministic: true}   # every episode is recorded (Rerun)
+evaluate: {episodes: 50, seed: 10000, deterministic: true}   # every episode is recorded (Rerun)
 audit: {episodes: 5, seed: 20000}   # held-out episodes per policy for the learned-reward audit

@@ -218,6 +218,8 @@ def render_query_clips(
         queries: the query table (query_id, episode_a, start_a, episode_b, start_b).
         seed: the rollouts' seed; episode ``e`` was reset with ``seed + e``.
         out_dir: folder the clips are written to (created if missing).
+        fps: env steps per second: a clip of k steps plays for k / fps seconds.
+        render_every: render every n-th step (the clip then has fps / n frames a second).
 
     Returns:
         The paths written, in query order, a before b.
@@ -244,6 +246,6 @@ def render_query_clips(
         )
         for (_, qid, side), frames in zip(segs, clips, strict=True):
             path = Path(out_dir) / clip_filename(task.name, qid, side)
-            write_clip(frames, path, fps)
+            write_clip(frames, path, fps / render_every)
             written[(qid, side)] = path
     return [written[(int(q), side)] for q in queries["query_id"].to_numpy() for side in SIDES]

@@ -9,6 +9,7 @@ any stage does work. Profiles (overlays on this file) are in :mod:`prefpipe.prof
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
@@ -69,7 +70,10 @@ class TaskConfig(Section):
     tie_threshold: Annotated[Float, GE0]
     """The oracle answers (0.5, 0.5) when the two segments' R_H sums differ by less than this."""
     clip_fps: Annotated[Float, GT0]
-    """Frames per second of the query clips: a segment of k steps plays for k / clip_fps s."""
+    """Env steps per second of the query clips: a segment of k steps plays for k / clip_fps s."""
+    clip_every: Annotated[int, GE1]
+    """The query clips show every n-th step (at clip_fps / n frames a second): rendering, not
+    physics, is their cost."""
     env_kwargs: dict[str, Any]
     baseline_reward: Literal["env", "estimated"]
     """How pi_beta is trained. ``env``: PPO on the env reward R_beta (R^_beta fitted on the side).
@@ -91,9 +95,23 @@ class OnlineConfig(Section):
     update_every_steps: Annotated[int, GE1]
     max_queries: Annotated[int, GE0]
     """Cap on all labelled queries, the initial ones included."""
+    selection: Literal["uniform", "disagreement", "entropy"]
+    """Which pairs get labelled. ``uniform``: random pairs. ``disagreement``: of ``candidates``
+    times as many random pairs, those whose p(a > b) the ensemble's members disagree on most
+    (Christiano et al. 2017). ``entropy``: those whose ensemble-mean p(a > b) is nearest 1/2
+    (B-Pref's entropy sampling)."""
     candidates: Annotated[int, GE1]
-    """1: label uniformly random pairs. k > 1: draw k times as many and label those the reward
-    ensemble disagrees on most (Christiano et al. 2017)."""
+    """k: with ``disagreement`` or ``entropy``, pairs drawn per pair labelled (>= 2); 1 with
+    ``uniform``."""
+
+    @model_validator(mode="after")
+    def _candidates_fit_the_selection(self) -> Self:
+        k, sel = self.candidates, self.selection
+        if sel == "uniform":
+            check(k == 1, "candidates", k, "must be 1 with selection 'uniform'")
+        else:
+            check(k >= 2, "candidates", k, f"must be >= 2 with selection {sel!r}")
+        return self
 
 
 class BaselineConfig(Section):
@@ -168,12 +186,47 @@ class QueriesConfig(Section):
         return self
 
 
-class LabelConfig(Section):
-    """Stage 4: the synthetic oracle's noise (who labels is per task: ``label_source``)."""
+_BETA = rule(lambda v: v is None or v > 0, "must be > 0, or null for a perfectly rational teacher")
+_EQUAL = rule(lambda v: v is None or v >= 0, "must be >= 0, or null for the task's tie_threshold")
 
-    error_rate: Annotated[Float, UNIT_CO]
-    """Probability that the synthetic oracle flips a strict preference (paper: 10%)."""
+
+class TeacherConfig(Section):
+    """A simulated teacher (B-Pref, Lee et al. 2021) on R_H = R_beta + w R_p: see
+    :mod:`prefpipe.teachers`. ``skip`` and ``equal`` are fractions of the return margin (the mean
+    R_H return of a segment of the rollouts)."""
+
+    beta: Annotated[Float | None, _BETA]
+    """Stochastic: prefers a with probability sigmoid(beta * (R(a) - R(b))); null: rational."""
+    gamma: Annotated[Float, UNIT_OC]
+    """Myopic: step k of an H-step segment weighs gamma^(H-1-k) in its choice."""
+    mistake: Annotated[Float, UNIT_CO]
+    """Probability of flipping a strict answer (the paper's oracle: 10%)."""
+    skip: Annotated[Float, GE0]
+    """Answers (0, 0) when both returns are below skip x margin (0: never skips)."""
+    equal: Annotated[Float | None, _EQUAL]
+    """Answers (0.5, 0.5) when the returns differ by less than equal x |margin|; null: by less
+    than the task's ``tie_threshold`` (absolute, as the paper's oracle)."""
+
+
+class LabelConfig(Section):
+    """Stage 4: the simulated teachers (who labels is per task: ``label_source``)."""
+
     seed: int
+    teacher: str
+    """The teacher whose answers train R^_H (and answer online queries) with the oracle."""
+    teachers: dict[str, TeacherConfig]
+    """Every teacher labels the same queries; the label metrics and Table II compare them."""
+
+    @model_validator(mode="after")
+    def _teacher_is_listed(self) -> Self:
+        names = sorted(self.teachers)
+        check(len(names) >= 1, "teachers", {}, "list at least one teacher")
+        for name in names:
+            why = "teacher names are lower-case letters, digits and _ (they name metrics keys)"
+            check(re.fullmatch(r"[a-z][a-z0-9_]*", name) is not None, "teachers", name, why)
+        why = f"must be one of label.teachers ({', '.join(names)})"
+        check(self.teacher in self.teachers, "teacher", self.teacher, why)
+        return self
 
 
 class HumanConfig(Section):

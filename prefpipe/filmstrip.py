@@ -73,11 +73,13 @@ def render_filmstrip(
         env_kwargs: extra ``gymnasium.make`` arguments (``task.<name>.env_kwargs``).
         every_k: the strip shows steps 0, k, 2k, ... (and the last step).
         png_path: where the strip goes.
-        mp4_path: where the clip of the whole episode goes (H.264, ``fps`` frames a second).
+        mp4_path: where the clip of the whole episode goes (H.264, in real time: every s-th
+            step, s = round(env fps / ``fps``)).
         strip_height: height of each frame in the strip, pixels (None: the renderer's).
 
     Returns:
-        ``{"frames": <strip frames>, "steps": <episode steps>, "strip_steps": [...]}``.
+        ``{"frames": <strip frames>, "steps": <episode steps>, "strip_steps": [...],
+        "clip_every": s, "clip_fps": <the clip's frame rate>}``.
 
     Raises:
         DataError: the replay diverges from the stored episode (another seed or env_kwargs,
@@ -86,14 +88,27 @@ def render_filmstrip(
     if every_k < 1:
         raise ValueError(f"every_k = {every_k}: must be >= 1")
     n = len(episode.act)
-    frames = replay_windows(
-        task, env_kwargs, env_seed, episode.act, [(0, n)], expected_obs=episode.obs
-    )[0]
+    # The clip plays in real time at about ``fps``: every s-th step of the env's own rate is
+    # rendered (rendering, not physics, is the cost: MuJoCo's offscreen frames on a CPU).
+    probe = task.make_env(env_kwargs)
+    env_fps = float(probe.metadata.get("render_fps") or fps)
+    probe.close()
+    stride = max(1, round(env_fps / fps))
     steps = sorted({*range(0, n, every_k), n - 1})
-    strip = strip_image([frames[t] for t in steps], strip_height)
+    windows = [(0, n), *((t, 1) for t in steps)]
+    clip, *singles = replay_windows(
+        task, env_kwargs, env_seed, episode.act, windows, stride, expected_obs=episode.obs
+    )
+    strip = strip_image([f[0] for f in singles], strip_height)
     from PIL import Image
 
     with atomic_path(png_path) as tmp:
         Image.fromarray(strip).save(tmp, format="PNG", optimize=True)
-    write_clip(frames, Path(mp4_path), fps)
-    return {"frames": len(steps), "steps": n, "strip_steps": steps}
+    write_clip(clip, Path(mp4_path), env_fps / stride)
+    return {
+        "frames": len(steps),
+        "steps": n,
+        "strip_steps": steps,
+        "clip_every": stride,
+        "clip_fps": env_fps / stride,
+    }

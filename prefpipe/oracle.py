@@ -2,7 +2,9 @@
 
 The synthetic oracle answers from a known reward: R_beta (the env reward) alone for the baseline's
 0%-error heuristic, or R_H = R_beta + w * R_p for simulated people, with a share of its strict
-answers flipped (paper Sec. V-A: 10%). Human answers come in through :mod:`prefpipe.human.mturk`.
+answers flipped (paper Sec. V-A: 10%). The simulated people the label stage and the sweep use
+are :class:`prefpipe.teachers.Teacher` (B-Pref). Human answers come in through
+:mod:`prefpipe.human.mturk`.
 """
 
 from __future__ import annotations

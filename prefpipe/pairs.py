@@ -5,9 +5,11 @@ say what uniform windows rarely do (measured on LunarLander: about 1% of uniform
 crash and 3% a landing, so a reward fitted on them cannot tell the two endings apart):
 ``end_fraction`` draws that share of windows from those that hold a terminated episode's last
 step, and ``pairing="same_time"`` pairs each window with one of another episode at the same
-step, so both show the same phase of the task. For online queries, ``candidates`` > 1 labels
-the pairs the reward ensemble disagrees on most among ``candidates`` times as many (Christiano et
-al. 2017). A labeller sees segments only; none of this uses the reward.
+step, so both show the same phase of the task. For online queries, ``selection`` picks which of
+``candidates`` times as many random pairs get labelled: those the reward ensemble's members
+disagree on most (``disagreement``, Christiano et al. 2017) or whose ensemble-mean preference is
+most uncertain (``entropy``, B-Pref's entropy sampling). A labeller sees segments only; none of
+this uses the true reward.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from prefpipe.data import DataError, Rollouts, Segments
 from prefpipe.reward_model import RewardEnsemble, segment_returns
 
 Pairing = Literal["uniform", "same_time"]
+Selection = Literal["uniform", "disagreement", "entropy"]
 
 
 def segment_windows(rollouts: Rollouts, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -149,16 +152,30 @@ def _pair_same_time(
     return ep, st
 
 
-def pair_disagreement(model: RewardEnsemble, a: Segments, b: Segments) -> np.ndarray:
-    """``[Q]``: the std over ensemble members of the Bradley-Terry p(a > b)."""
+def pair_scores(
+    model: RewardEnsemble, a: Segments, b: Segments, selection: Selection
+) -> np.ndarray:
+    """``[Q]``: how much labelling each pair is worth to ``model``.
+
+    ``disagreement``: the std over ensemble members of the Bradley-Terry p(a > b).
+    ``entropy``: the binary entropy (nats) of the members' mean p(a > b).
+    """
+    if selection == "uniform":
+        raise ValueError("uniform selection scores no pair")
     with torch.no_grad():
         diff = segment_returns(model, a, members=True) - segment_returns(model, b, members=True)
-        return torch.sigmoid(diff).std(dim=0).numpy()
+        p = torch.sigmoid(diff)
+        if selection == "disagreement":
+            return p.std(dim=0).numpy()
+        m = p.mean(dim=0).clamp(1e-7, 1 - 1e-7)
+        return (-(m * m.log() + (1 - m) * (1 - m).log())).numpy()
 
 
-def most_disputed(model: RewardEnsemble, a: Segments, b: Segments, n: int) -> np.ndarray:
-    """Indices (in order) of the ``n`` pairs with the highest :func:`pair_disagreement`."""
-    return np.sort(np.argsort(-pair_disagreement(model, a, b), kind="stable")[:n])
+def select_pairs(
+    model: RewardEnsemble, a: Segments, b: Segments, n: int, selection: Selection
+) -> np.ndarray:
+    """Indices (in order) of the ``n`` pairs with the highest :func:`pair_scores`."""
+    return np.sort(np.argsort(-pair_scores(model, a, b, selection), kind="stable")[:n])
 
 
 def take(seg: Segments, idx: np.ndarray) -> Segments:

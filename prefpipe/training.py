@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from prefpipe.config import OnlineConfig, PPOConfig, RewardModelConfig, TaskConfig
 from prefpipe.data import Rollouts, Segments
 from prefpipe.oracle import PreferenceSource
-from prefpipe.pairs import Pairing, make_queries, most_disputed, query_segments, take
+from prefpipe.pairs import Pairing, Selection, make_queries, query_segments, select_pairs, take
 from prefpipe.reward_model import FitResult, RewardEnsemble, fit_reward_model
 from prefpipe.tasks import Task
 from prefpipe.wrappers import RecordingVecEnv, RewardFn
@@ -147,7 +147,8 @@ class PreferenceLearner:
     pairing: Pairing = "uniform"
     episode_uniform: bool = False
     candidates: int = 1
-    """> 1: label the ``n`` most disputed of ``candidates * n`` random pairs."""
+    """> 1: label the ``n`` best pairs (by ``selection``) of ``candidates * n`` random ones."""
+    selection: Selection = "uniform"
     seg_a: list[Segments] = field(default_factory=list)
     seg_b: list[Segments] = field(default_factory=list)
     labels: list[np.ndarray] = field(default_factory=list)
@@ -163,8 +164,8 @@ class PreferenceLearner:
         self.labels.append(labels)
 
     def query(self, rollouts: Rollouts, n: int, rng: np.random.Generator) -> None:
-        """Cuts ``n`` segment pairs from ``rollouts`` (random, or the most disputed of
-        ``candidates * n`` random ones) and labels them."""
+        """Cuts ``n`` segment pairs from ``rollouts`` (random, or the ``n`` that ``selection``
+        scores highest of ``candidates * n`` random ones) and labels them."""
         q = make_queries(
             rollouts,
             self.k,
@@ -177,8 +178,8 @@ class PreferenceLearner:
             self.episode_uniform,
         )
         a, b = query_segments(rollouts, q, self.k)
-        if self.candidates > 1:
-            keep = most_disputed(self.model, a, b, n)
+        if self.selection != "uniform":
+            keep = select_pairs(self.model, a, b, n, self.selection)
             a, b = take(a, keep), take(b, keep)
         self.add(a, b, self.source.label(a, b, rng))
 
@@ -272,6 +273,9 @@ def train_with_preferences(
     warm-start refitted (unless ``refit`` is False: then queries are only collected, for a fit
     after training), until ``online.max_queries`` queries exist.
 
+    Every row of ``rec.curve`` gets ``queries``: how many labelled queries the learner held
+    while that episode ran (0 without a learner), so curves can be read against queries used.
+
     Returns:
         Timing figures: seconds spent in PPO and in reward fitting.
     """
@@ -279,6 +283,15 @@ def train_with_preferences(
     start = model.num_timesteps
     done = 0
     online_on = learner is not None and online.enabled
+    stamped = 0
+
+    def stamp() -> None:  # each finished episode: the labelled queries that existed meanwhile
+        nonlocal stamped
+        for c in rec.curve[stamped:]:
+            c["queries"] = float(learner.n_queries if learner else 0)
+        stamped = len(rec.curve)
+
+    stamp()
     # PPO learns in whole rollouts of n_steps * n_envs, so chunks (and the budget) round up.
     chunk = online.update_every_steps if online_on else max(total_steps // 10, 1)
     while done < total_steps:
@@ -287,6 +300,7 @@ def train_with_preferences(
         model.learn(total_timesteps=n, reset_num_timesteps=False, progress_bar=False)
         t_ppo += time.perf_counter() - t0
         done = model.num_timesteps - start
+        stamp()
         curve = rec.curve[-20:]
         msg = f"  step {done:>8d}/{total_steps}"
         if curve:

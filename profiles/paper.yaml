@@ -24,5 +24,4 @@ rollouts: {deterministic: false}
 queries: {n_queries: 100, rounds: 1}
 sweep:
   online: {max_queries: 300}
-evaluate: {episodes: 50}
 audit: {episodes: 10}

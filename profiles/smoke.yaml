@@ -28,12 +28,14 @@ task:
     baseline_reward: estimated
 baseline:
   initial_queries: 10
-  online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20}
+  online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20, selection: entropy,
+           candidates: 2}
 reward_model: {hidden: [16, 16], ensemble_size: 2, epochs: 2, refit_epochs: 1, beta_refit_queries: 5}
 rollouts: {episodes: 2, deterministic: false, action_noise: [0.0, 0.5]}
 queries: {n_queries: 20, rounds: 2, end_fraction: 0.3}
 sweep:
-  online: {queries_per_update: 5, update_every_steps: 256, max_queries: 30, candidates: 3}
+  online: {queries_per_update: 5, update_every_steps: 256, max_queries: 30,
+           selection: disagreement, candidates: 3}
   critic_warmup_steps: 256
   pessimism: 1.0
 evaluate: {episodes: 2}

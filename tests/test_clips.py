@@ -134,6 +134,27 @@ def test_render_query_clips(tmp_path: Path, rollouts: Rollouts) -> None:
     assert all(p.stat().st_size > 0 for p in paths)
 
 
+def test_query_clips_of_every_nth_step_keep_their_duration(
+    tmp_path: Path, rollouts: Rollouts, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import prefpipe.clips as clips
+
+    seen: list[tuple[int, float]] = []
+    monkeypatch.setattr(clips, "write_clip", lambda f, p, fps: seen.append((len(f), fps)))
+    queries = pd.DataFrame(
+        {
+            "query_id": [1],
+            "round": [0],
+            "episode_a": [0],
+            "start_a": [0],
+            "episode_b": [1],
+            "start_b": [1],
+        }
+    )
+    render_query_clips(get_task("lunar"), rollouts, queries, 6, SEED, tmp_path, 10, None, 3)
+    assert seen == [(2, 10 / 3), (2, 10 / 3)]  # 6 steps at 10 steps/s: 2 frames at 3.33 fps
+
+
 def test_replay_matches_rollouts_sampled_by_the_pipeline(tmp_path: Path) -> None:
     """The contract with ``sample_rollouts``: episode e was reset with ``seed + e``."""
     from prefpipe.pipeline.rollouts import run_policy

@@ -50,7 +50,7 @@ def _bad(d: dict, msg: str) -> str:
     return str(err.value)
 
 
-@pytest.mark.parametrize("profile", ["default", "smoke", "paper"])
+@pytest.mark.parametrize("profile", ["default", "smoke", "paper", "reproduction"])
 def test_profiles_are_valid(profile: str) -> None:
     p = params_from_dict(profile_params(BASE, ROOT / "profiles" / f"{profile}.yaml"))
     assert p.profile == profile
@@ -79,7 +79,7 @@ def test_the_paper_and_smoke_profiles_hold_what_the_project_runs() -> None:
     assert smoke.task_config("hopper").ppo.gamma == base.task_config("hopper").ppo.gamma
 
 
-@pytest.mark.parametrize("profile", ["smoke", "paper"])
+@pytest.mark.parametrize("profile", ["smoke", "paper", "reproduction"])
 def test_profiles_hold_only_the_keys_that_differ_from_params_yaml(profile: str) -> None:
     overlay = yaml.safe_load((ROOT / "profiles" / f"{profile}.yaml").read_text())
     for path in _paths(overlay):
@@ -91,7 +91,12 @@ def test_profiles_hold_only_the_keys_that_differ_from_params_yaml(profile: str) 
 # --- every key required, every float finite, no unknown key ------------------------------
 
 
-REQUIRED = [p for p in _paths(BASE_DICT) if not (len(p) == 2 and p[0] == "task")]
+# task.<name> and label.teachers.<name> are named entries, not keys of a section.
+REQUIRED = [
+    p
+    for p in _paths(BASE_DICT)
+    if not (len(p) == 2 and p[0] == "task") and not (len(p) == 3 and p[:2] == ("label", "teachers"))
+]
 
 
 @pytest.mark.parametrize("path", REQUIRED, ids=_dotted)
@@ -144,7 +149,7 @@ FLOATS = _float_paths(load_params(BASE))
 
 def test_the_float_keys_are_found() -> None:
     keys = {_dotted(p) for p in FLOATS}
-    assert {"task.lunar.clip_fps", "task.lunar.ppo.gamma", "label.error_rate"} <= keys
+    assert {"task.lunar.clip_fps", "task.lunar.ppo.gamma", "label.teachers.oracle.mistake"} <= keys
     assert {"omegas.0", "reward_model.weight_decay"} <= keys
     assert "task.lunar.baseline_steps" not in keys and "evaluate.seed" not in keys
 
@@ -188,7 +193,7 @@ def test_the_old_global_keys_are_gone(smoke_dict: dict) -> None:
     _bad(d, r"baseline.reward: unknown key; expected one of initial_queries, online$")
     d = copy.deepcopy(smoke_dict)
     d["label"]["source"] = "oracle"
-    _bad(d, r"label.source: unknown key; expected one of error_rate, seed$")
+    _bad(d, r"label.source: unknown key; expected one of seed, teacher, teachers$")
 
 
 def test_errors_are_one_line_with_key_value_and_why(smoke_dict: dict) -> None:
@@ -242,10 +247,13 @@ def test_omega_h_must_be_in_the_unit_interval(smoke_dict: dict) -> None:
     _bad(d, r"params.yaml: omegas\[1\] = .*expected a number")
 
 
-def test_error_rate_range(smoke_dict: dict) -> None:
+def test_mistake_range_and_the_old_error_rate_is_gone(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
-    d["label"]["error_rate"] = 1.5
-    _bad(d, r"label.error_rate = 1.5: must be in \[0, 1\)")
+    d["label"]["teachers"]["oracle"]["mistake"] = 1.5
+    _bad(d, r"label.teachers.oracle.mistake = 1.5: must be in \[0, 1\)")
+    d = copy.deepcopy(smoke_dict)
+    d["label"]["error_rate"] = 0.1
+    _bad(d, r"label.error_rate: unknown key; expected one of seed, teacher, teachers$")
 
 
 def test_unknown_task(smoke_dict: dict) -> None:

@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
 
+from prefpipe.config import ParamsError, params_from_dict
 from prefpipe.data import Rollouts
 from prefpipe.pairs import (
     make_queries,
-    most_disputed,
-    pair_disagreement,
+    pair_scores,
     query_segments,
     sample_segments,
     segment_windows,
+    select_pairs,
 )
-from prefpipe.reward_model import RewardEnsemble
-from tests.conftest import make_rollouts
+from prefpipe.reward_model import RewardEnsemble, segment_returns
+from tests.conftest import make_rollouts, smoke_config
 
 
 def _holds_end(r: Rollouts, ep: np.ndarray, st: np.ndarray, k: int) -> np.ndarray:
@@ -60,15 +63,33 @@ def test_the_most_disputed_pairs_are_those_the_members_disagree_on() -> None:
     q = make_queries(r, 5, 40, 1, np.random.default_rng(0))
     a, b = query_segments(r, q, 5)
     model = RewardEnsemble(r.input_dim, (8,), 4, seed=0)
-    spread = pair_disagreement(model, a, b)
+    spread = pair_scores(model, a, b, "disagreement")
     assert spread.shape == (40,) and (spread >= 0).all() and spread.max() > 0
-    keep = most_disputed(model, a, b, 5)
+    keep = select_pairs(model, a, b, 5, "disagreement")
     assert len(keep) == 5 and list(keep) == sorted(keep)
     assert spread[keep].min() >= np.sort(spread)[-5] - 1e-12
     with torch.no_grad():
         for p in model.parameters():
             p.zero_()
-    assert np.allclose(pair_disagreement(model, a, b), 0)  # identical members: no dispute
+    assert np.allclose(pair_scores(model, a, b, "disagreement"), 0)  # identical members
+
+
+def test_entropy_selection_keeps_the_pairs_whose_mean_preference_is_nearest_even() -> None:
+    r = make_rollouts(np.random.default_rng(0))
+    q = make_queries(r, 5, 60, 1, np.random.default_rng(1))
+    a, b = query_segments(r, q, 5)
+    model = RewardEnsemble(r.input_dim, (8,), 3, seed=1)
+    ent = pair_scores(model, a, b, "entropy")
+    assert ent.shape == (60,) and (ent >= 0).all() and (ent <= np.log(2) + 1e-6).all()
+    with torch.no_grad():
+        diff = segment_returns(model, a, members=True) - segment_returns(model, b, members=True)
+        p_mean = torch.sigmoid(diff).mean(dim=0).numpy()
+    keep = select_pairs(model, a, b, 6, "entropy")
+    dropped = np.setdiff1d(np.arange(60), keep)
+    # the kept pairs are those whose mean p(a > b) is closest to 1/2
+    assert np.abs(p_mean[keep] - 0.5).max() <= np.abs(p_mean[dropped] - 0.5).min() + 1e-6
+    with pytest.raises(ValueError, match="uniform"):
+        pair_scores(model, a, b, "uniform")
 
 
 def test_episode_uniform_draws_every_episode_equally_often() -> None:
@@ -79,3 +100,27 @@ def test_episode_uniform_draws_every_episode_equally_often() -> None:
     np.testing.assert_allclose(np.bincount(ep, minlength=3) / len(ep), [1 / 3] * 3, atol=0.01)
     ep, _ = sample_segments(r, 10, 30_000, np.random.default_rng(2))  # window-uniform: long wins
     assert np.bincount(ep, minlength=3)[0] / len(ep) > 0.8
+
+
+@pytest.mark.parametrize(
+    ("section", "selection", "candidates", "msg"),
+    [
+        (
+            "sweep",
+            "uniform",
+            3,
+            r"sweep\.online\.candidates = 3: must be 1 with selection 'uniform'",
+        ),
+        ("baseline", "entropy", 1, r"baseline\.online\.candidates = 1: must be >= 2"),
+        ("sweep", "disagreement", 1, r"sweep\.online\.candidates = 1: must be >= 2"),
+        ("sweep", "ucb", 2, r"sweep\.online\.selection"),
+    ],
+)
+def test_the_selection_and_its_candidates_must_agree(
+    section: str, selection: str, candidates: int, msg: str
+) -> None:
+    d = copy.deepcopy(smoke_config())
+    d[section]["online"].update(selection=selection, candidates=candidates)
+    with pytest.raises(ParamsError, match=msg) as err:
+        params_from_dict(d, "params.yaml")
+    assert "\n" not in str(err.value)

@@ -232,6 +232,7 @@ def test_render_filmstrip_replays_the_episode(tmp_path: Path) -> None:
     k = len(out["strip_steps"])
     assert img.shape[0] == 40 and img.shape[1] == k * 60 + (k - 1) * 4  # 600x400 frames -> 60x40
     assert mp4.stat().st_size > 1000 and mp4.read_bytes()[4:8] == b"ftyp"
+    assert (out["clip_every"], out["clip_fps"]) == (2, 25.0)  # LunarLander's 50 fps, real time
 
 
 def test_render_filmstrip_with_another_seed_fails(tmp_path: Path) -> None:

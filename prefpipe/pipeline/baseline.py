@@ -60,6 +60,7 @@ def train_baseline(
         pairing=params.queries.pairing,
         episode_uniform=params.queries.episode_uniform,
         candidates=bl.online.candidates,
+        selection=bl.online.selection,
     )
     estimated = cfg.baseline_reward == "estimated"
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-CURVE_KEYS = ("step", "env_return", "oracle_return", "metric", "length")
+CURVE_KEYS = ("step", "env_return", "oracle_return", "metric", "length", "queries")
+"""``queries``: labelled queries held by the reward learner while the episode ran."""
 
 
 def curve_rows(curve: list[dict[str, float]]) -> list[dict[str, float]]:

@@ -16,10 +16,11 @@ from prefpipe.human.mturk import import_answers
 from prefpipe.io import atomic_path
 from prefpipe.pairs import query_segments
 from prefpipe.pipeline.items import label_source
-from prefpipe.pipeline.oracles import oracle_for
+from prefpipe.pipeline.oracles import heuristic_for, teachers_for
 from prefpipe.pipeline.queries import load_queries
 from prefpipe.tables import write_table
 from prefpipe.tasks import get_task
+from prefpipe.teachers import label_shares
 
 
 def label_queries(
@@ -34,29 +35,51 @@ def label_queries(
 ) -> dict[str, Any]:
     """Step 4: the labels the reward model learns from, and everything to compare them.
 
-    Writes into ``out_dir``: ``oracle.parquet`` (the synthetic oracle R_H = R_beta + w R_p with
-    its error rate and ties), ``heuristic.parquet`` (the same oracle without errors: what people
-    are compared with), ``human.parquet`` and ``answers.parquet`` (answers imported from every
-    file in ``human_dir``, aggregated per query), ``rejects.csv`` (every input row that was not
-    accepted, with its file, line and reason), and ``labels_file``: the oracle's or the humans'
-    labels, as the task's ``label_source`` says. People label the queries of one run seed,
-    ``human.seed``: the other seeds' queries are other segments, so they keep the oracle.
+    Writes into ``out_dir``: ``oracle.parquet`` (the answers of teacher ``label.teacher`` on
+    R_H = R_beta + w R_p; its ``source`` is the teacher's name), ``teachers.parquet`` (every
+    teacher of ``label.teachers`` on every query: query_id, teacher, pref_a, pref_b),
+    ``heuristic.parquet`` (the error-free R_H oracle with the task's ties: what people and
+    teachers are compared with), ``human.parquet`` and ``answers.parquet`` (answers imported
+    from every file in ``human_dir``, aggregated per query), ``rejects.csv`` (every input row
+    that was not accepted, with its file, line and reason), and ``labels_file``: the chosen
+    teacher's or the humans' labels, as the task's ``label_source`` says. People label the
+    queries of one run seed, ``human.seed``: the other seeds' queries are other segments, so
+    they keep the teacher. The metrics hold each teacher's :func:`label_shares`.
     """
     task = get_task(task_name)
     cfg = params.task_config(task_name)
     rollouts = Rollouts.load(rollouts_path)
     queries = load_queries(queries_path)
     a, b = query_segments(rollouts, queries, cfg.segment_length)
-    oracle = oracle_for(task, params, baseline=False)
+    heuristic = heuristic_for(task, params)
     label_seed = params.label.seed + seed
-    noisy = oracle.label(a, b, np.random.default_rng(label_seed))
-    clean = replace(oracle, error_rate=0.0).label(a, b, np.random.default_rng(label_seed))
+    clean = heuristic.label(a, b, np.random.default_rng(label_seed))
+    # Every teacher answers the same queries, each with the same seed (the oracle teacher's
+    # draws are those of the paper's oracle).
+    teachers = teachers_for(task, params, rollouts)
+    by_teacher = {n: t.label(a, b, np.random.default_rng(label_seed)) for n, t in teachers.items()}
+    chosen = params.label.teacher
+    noisy = by_teacher[chosen]
     # How many answers the preference decides: error-free R_H against error-free R_beta alone.
-    beta_only = replace(oracle, error_rate=0.0, preference_weight=0.0).label(
+    beta_only = replace(heuristic, preference_weight=0.0).label(
         a, b, np.random.default_rng(label_seed)
     )
     strict = clean[:, 0] != 0.5
     flipped = strict & (beta_only != clean).any(axis=1)
+    everyone = pd.concat(
+        [
+            pd.DataFrame(
+                {
+                    "query_id": queries["query_id"],
+                    "teacher": n,
+                    "pref_a": z[:, 0],
+                    "pref_b": z[:, 1],
+                }
+            )
+            for n, z in by_teacher.items()
+        ],
+        ignore_index=True,
+    )
 
     def table(labels: np.ndarray, source: str) -> pd.DataFrame:
         return pd.DataFrame(
@@ -65,8 +88,8 @@ def label_queries(
                 "pref_a": labels[:, 0],
                 "pref_b": labels[:, 1],
                 "source": source,
-                "return_a": oracle.returns(a),
-                "return_b": oracle.returns(b),
+                "return_a": heuristic.returns(a),
+                "return_b": heuristic.returns(b),
             }
         )
 
@@ -84,10 +107,11 @@ def label_queries(
             )
         used = human[["query_id", "pref_a", "pref_b"]].assign(source="human")
     else:
-        used = table(noisy, "oracle")
+        used = table(noisy, chosen)
     with atomic_path(out_dir) as tmp:
         tmp.mkdir()
-        write_table(table(noisy, "oracle"), tmp / "oracle.parquet")
+        write_table(table(noisy, chosen), tmp / "oracle.parquet")
+        write_table(everyone, tmp / "teachers.parquet")
         write_table(table(clean, "heuristic"), tmp / "heuristic.parquet")
         write_table(human, tmp / "human.parquet")
         write_table(imported.answers, tmp / "answers.parquet")
@@ -96,6 +120,7 @@ def label_queries(
     return {
         "labels": len(used),
         "source": source,
+        "teacher": chosen,
         "ties": int((used["pref_a"] == 0.5).sum()),
         "preference_flip_share": float(flipped.sum() / max(int(strict.sum()), 1)),
         "human_files": len(files),
@@ -103,4 +128,5 @@ def label_queries(
         "human_accepted": len(imported.answers),
         "human_rejected": len(imported.rejects),
         "human_queries": len(human),
+        "teachers": {n: label_shares(z, clean) for n, z in by_teacher.items()},
     }

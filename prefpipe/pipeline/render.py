@@ -33,6 +33,7 @@ def render_queries(
             tmp,
             cfg.clip_fps,
             cfg.env_kwargs,
+            cfg.clip_every,
         )
     return {
         "clips": len(paths),

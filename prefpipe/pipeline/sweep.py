@@ -82,13 +82,14 @@ def train_sweep_policy(
     ):
         learner = PreferenceLearner(
             r_human,  # refitted in place: human_fn follows it (with the first fit's scale)
-            oracle_for(task, params, baseline=False),
+            oracle_for(task, params, baseline=False, rollouts=rollouts),
             params.reward_model,
             cfg.segment_length,
             end_fraction=params.queries.end_fraction,
             pairing=params.queries.pairing,
             episode_uniform=params.queries.episode_uniform,
             candidates=online.candidates,
+            selection=online.selection,
         )
         a, b = query_segments(rollouts, joined, cfg.segment_length)
         learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))

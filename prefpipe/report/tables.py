@@ -165,25 +165,58 @@ def human_seeds(inp: TaskInputs) -> tuple[list[int], list[int]]:
     return human, oracle
 
 
+def teacher_rows(inp: TaskInputs) -> list[dict[str, Any]]:
+    """Table II rows, one per simulated teacher the label stage ran (its metrics' ``teachers``;
+    none for older outputs): agreement with the error-free R_H heuristic on the queries both
+    answer strictly, in the synthetic column, as mean over seeds."""
+    per_seed = [m.get("teachers") if m is not None else None for m in inp.per_seed["label"]]
+    names = list(dict.fromkeys(n for t in per_seed if isinstance(t, dict) for n in t))
+    row = _rate("agreement", "agreement")
+    none = {"status": "n/a", "text": "—", "mean": None, "paper": None}
+    rows = []
+    for name in names:
+        items = [t.get(name) if isinstance(t, dict) else None for t in per_seed]
+        c = cell(row, items, 1.0, None)
+        rows.append({"name": f"teacher {name}: agrees with R_H (%)", "cells": [none, c, none]})
+    return rows
+
+
 def table_two(inp: TaskInputs, metric_unit: str, weight: float) -> dict[str, Any] | None:
-    """Table II (pi_beta, 100% synthetic, Real at Omega_H = 1), when any seed has human labels."""
+    """Table II (pi_beta, 100% synthetic, Real at Omega_H = 1), when any seed has human labels,
+    and a row per simulated teacher (:func:`teacher_rows`) when the label stage ran them."""
     human, oracle = human_seeds(inp)
-    if not human or 1.0 not in inp.omegas:
+    teachers = teacher_rows(inp)
+    with_humans = bool(human) and 1.0 in inp.omegas
+    if not with_humans and not teachers:
         return None
+    cols = {
+        "pi_beta": "π<sub>β</sub>",
+        "synthetic": "100% HR., synthetic oracle",
+        "real": "Real (human labels)",
+    }
+    rows = _policy_rows(inp, metric_unit, weight, human, oracle) if with_humans else []
+    return {"columns": list(cols.values()), "rows": rows + teachers, "human_seeds": human}
+
+
+def _policy_rows(
+    inp: TaskInputs, metric_unit: str, weight: float, human: list[int], oracle: list[int]
+) -> list[dict[str, Any]]:
+    """The paper's rows: the metric and env return of pi_beta, of the sweep at Omega_H = 1 on
+    the oracle's seeds and on the human-labelled seeds."""
     ev = dict(zip(inp.seeds, inp.per_omega["evaluate"][1.0], strict=True))
     cols = {
-        "pi_beta": ("π<sub>β</sub>", inp.per_seed["evaluate_baseline"]),
-        "synthetic": ("100% HR., synthetic oracle", [ev[s] for s in oracle]),
-        "real": ("Real (human labels)", [ev[s] for s in human]),
+        "pi_beta": inp.per_seed["evaluate_baseline"],
+        "synthetic": [ev[s] for s in oracle],
+        "real": [ev[s] for s in human],
     }
     paper = PAPER_TABLE_II.get(inp.task, {})
     digits = 1 if metric_unit == "%" else 3
     rows = []
     for key, name, d in (("metric", "metric", digits), ("env_return_mean", "env return", 1)):
         row = Row(key, name, digits=d)
-        base = cell(row, cols["pi_beta"][1], weight, None)["mean"]
+        base = cell(row, cols["pi_beta"], weight, None)["mean"]
         cells = []
-        for col, (_, items) in cols.items():
+        for col, items in cols.items():
             pv = paper.get(col, {}).get("metric" if key == "metric" else "env_return")
             c = cell(row, items, weight, None if col == "pi_beta" else base)
             if not items:
@@ -191,7 +224,7 @@ def table_two(inp: TaskInputs, metric_unit: str, weight: float) -> dict[str, Any
             c["paper"] = None if pv is None else f"paper {pv:g}"
             cells.append(c)
         rows.append({"name": name, "cells": cells})
-    return {"columns": [c[0] for c in cols.values()], "rows": rows, "human_seeds": human}
+    return rows
 
 
 def audit(inp: TaskInputs) -> dict[str, Any]:

@@ -6,6 +6,7 @@ import json
 import shutil
 from pathlib import Path
 
+import pandas as pd
 import yaml
 
 from tests.conftest import ROOT
@@ -57,6 +58,14 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
             d / "metrics" / "sweep" / f"{item}.json",
         )
         assert res.exit_code == 0, res.output
+        curve = pd.read_csv(d / "plots" / "sweep" / f"{item}.tsv", sep="\t")
+        used = json.loads((d / "metrics" / "sweep" / f"{item}.json").read_text())["queries"]
+        assert len(curve) and curve["queries"].is_monotonic_increasing
+        assert curve["queries"].max() <= used
+        if o > 0:  # the label stage's queries, then the online ones as they come
+            assert curve["queries"].min() > 0 and used > curve["queries"].min()
+        else:
+            assert (curve["queries"] == 0).all() and used == 0
         res = run(
             "evaluate",
             "--params",
@@ -199,7 +208,7 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
     )
     assert res.exit_code == 2 and "--task 'hopper' is not in 'tasks'" in res.output
     bad = tmp_path / "params.yaml"
-    bad.write_text((d / "params.yaml").read_text().replace("error_rate: 0.1", "error_rate: 2"))
+    bad.write_text((d / "params.yaml").read_text().replace("teacher: oracle", "teacher: nobody"))
     res = run(
         "label",
         "make",
@@ -222,7 +231,7 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
         "--metrics",
         tmp_path / "m.json",
     )
-    assert res.exit_code == 2 and "label.error_rate = 2" in res.output
+    assert res.exit_code == 2 and "label.teacher = 'nobody'" in res.output
     assert not (tmp_path / "l.parquet").exists()
 
 
