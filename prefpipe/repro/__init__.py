@@ -21,7 +21,9 @@ run-cache to the DVC remote (:mod:`.runcache`); each worker, started with the ca
 (:class:`Worker`), clones the pushed commit, restores the item's ancestors from the run-cache
 (``dvc repro --pull``), runs the item and pushes its run-cache (``dvc push --run-cache``); the
 driver then restores every item from the run-cache (``dvc repro --pull --single-item``), which
-records it in dvc.lock without running it again.
+records it in dvc.lock without running it again. Both sides record the run-cache entries of
+what they push themselves: DVC records none for a stage with a ``cache: false`` file under
+``outs``, where every stage keeps its metrics JSON.
 """
 
 from prefpipe.repro.driver import parallel_repro

@@ -47,7 +47,7 @@ def plan(
     matrix = _matrix_stage_names(root)
     with Repo(str(root)) as repo:
         graph = repo.index.graph  # edges point from a stage to its dependencies
-        names = {s: _address(s, root) for s in graph.nodes}
+        names = {s: address(s, root) for s in graph.nodes}
         items = [s for s in graph.nodes if s.name.split("@")[0] in matrix]
         if targets:
             items = [s for s in items if names[s] in targets or s.name.split("@")[0] in targets]
@@ -104,7 +104,7 @@ def _matrix_stage_names(root: Path) -> set[str]:
     return {name for name, st in (spec.get("stages") or {}).items() if "matrix" in st}
 
 
-def _address(stage: Any, root: Path) -> str:
+def address(stage: Any, root: Path) -> str:
     """The stage's name as DVC's command line in ``root`` spells it (dvc's own ``addressing``
     is relative to the current directory)."""
     rel = os.path.relpath(stage.path, root)

@@ -14,6 +14,7 @@ import yaml
 from prefpipe.repro import PYTHON, Isolated, Worker, parallel_repro
 from prefpipe.repro.isolated import IsolatedModeError, isolated_command, isolated_setup
 from prefpipe.repro.plan import plan
+from prefpipe.repro.runcache import save_run_cache
 from tests.test_e2e import _sh
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -21,9 +22,13 @@ ROOT = Path(__file__).resolve().parents[2]
 TOY = """\
 stages:
   prep:
-    cmd: python -c "open('prep.txt','w').write(open('src.txt').read() * 2)"
+    cmd: python -c "open('prep.txt','w').write(open('src.txt').read() * 2);
+      open('prep.json','w').write('{}')"
     deps: [src.txt]
-    outs: [prep.txt]
+    outs:
+      - prep.txt
+      - prep.json:
+          cache: false
   sweep:
     matrix:
       k: [1, 2, 3]
@@ -39,9 +44,13 @@ stages:
   evaluate:
     matrix:
       k: [1, 2, 3]
-    cmd: python -c "open('ev${item.k}.txt','w').write(open('out${item.k}.txt').read() + '!')"
+    cmd: python -c "open('ev${item.k}.txt','w').write(open('out${item.k}.txt').read() + '!');
+      open('ev${item.k}.json','w').write('{}')"
     deps: ["out${item.k}.txt"]
-    outs: ["ev${item.k}.txt"]
+    outs:
+      - ev${item.k}.txt
+      - ev${item.k}.json:
+          cache: false
 """
 
 
@@ -150,3 +159,28 @@ def test_the_library_does_not_name_the_cli_package() -> None:
     for path in (ROOT / "prefpipe" / "repro").glob("*.py"):
         text = path.read_text()
         assert not re.search(r"\bstages\.|from stages\b|import stages\b", text), path
+
+
+def _run_cache_items(repo: Path) -> set[str]:
+    """The items of ``repo``'s dvc.lock that have an entry in its local run-cache."""
+    cmds = {
+        v["cmd"]: k for k, v in yaml.safe_load((repo / "dvc.lock").read_text())["stages"].items()
+    }
+    entries = (repo / ".dvc" / "cache" / "runs").glob("*/*/*")
+    return {cmds[yaml.safe_load(f.read_text())["cmd"]] for f in entries}
+
+
+def test_an_item_with_a_cache_false_output_gets_its_run_cache_entry(tmp_path: Path) -> None:
+    """DVC itself records no run-cache entry for a stage with a cache: false file under outs
+    (where every stage of the pipeline keeps its metrics JSON), only under metrics or plots:
+    save_run_cache records one for an up-to-date item, with that file in the cache, and none
+    for a stale item."""
+    _, _, drv = _toy(tmp_path, fail=0)
+    _sh(["dvc", "repro", "evaluate@1"], drv)
+    assert _run_cache_items(drv) == {"sweep@1"}  # sweep's cache: false file is a metric
+    (drv / "src.txt").write_text("changed")  # prep is stale now; evaluate@1 is not yet
+    assert sorted(save_run_cache(drv, ["prep", "evaluate@1", "evaluate@2"])) == ["evaluate@1"]
+    assert _run_cache_items(drv) == {"sweep@1", "evaluate@1"}
+    lock = yaml.safe_load((drv / "dvc.lock").read_text())["stages"]
+    (md5,) = [o["md5"] for o in lock["evaluate@1"]["outs"] if o["path"] == "ev1.json"]
+    assert (drv / ".dvc" / "cache" / "files" / "md5" / md5[:2] / md5[2:]).read_text() == "{}"

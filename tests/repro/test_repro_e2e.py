@@ -13,7 +13,7 @@ import yaml
 
 from prefpipe.profiles import profile_params
 from tests.repro.test_isolated import git
-from tests.test_e2e import _copy_repo, _sh
+from tests.test_e2e import _copy_repo, _ran, _sh
 
 
 def _artifact_hashes(repo: Path) -> dict[str, str]:
@@ -85,15 +85,26 @@ def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, eng
     assert "up to date" in status.stdout, status.stdout
 
 
+def _from_a_worker(repo: Path, remote: Path) -> set[str]:
+    """The items of ``repo``'s dvc.lock whose outputs are those of a run-cache entry on the DVC
+    remote, which only workers push after running an item: an item the driver ran again itself
+    has other metrics (they hold wall times)."""
+    entries = [yaml.safe_load(f.read_text()) for f in (remote / "runs").glob("*/*/*")]
+    runs = {(e["cmd"], frozenset((o["path"], o["md5"]) for o in e["outs"])) for e in entries}
+    lock = yaml.safe_load((repo / "dvc.lock").read_text())["stages"]
+    return {
+        k
+        for k, v in lock.items()
+        if (v["cmd"], frozenset((o["path"], o["md5"]) for o in v.get("outs", []))) in runs
+    }
+
+
 @pytest.mark.e2e
-@pytest.mark.skip(
-    reason="regressed in 0.2.0 and not yet fixed: with every upstream stage a matrix item, the "
-    "workers' ancestors miss the run-cache and the driver runs all items again (correct "
-    "artifacts, no speed-up); the toy tests in test_isolated.py still cover the mode"
-)
 def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_path: Path) -> None:
-    """The smoke pipeline with workers in their own clones: the driver restores every item,
-    and a second clone of the pushed commit gets everything from the remote, running nothing."""
+    """The smoke pipeline with workers in their own clones: each worker runs its own item only
+    (the items it needs come from the run-cache), the driver restores every item and runs none
+    again, and a second clone of the pushed commit gets everything from the remote, running
+    nothing."""
     origin, remote = tmp_path / "origin.git", tmp_path / "dvc-remote"
     drv, other = tmp_path / "driver", tmp_path / "other"
     remote.mkdir()
@@ -112,7 +123,16 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     )
     n = _n_matrix(drv)
     assert f"{n} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
-    assert f"{n} restored from the run-cache, 0 ran again here" in out
+    logs = {log.name.removesuffix(".log"): log for log in (drv / ".prefpipe" / "logs").iterdir()}
+    assert len(logs) == n
+    for item, log in logs.items():  # a worker ran its item; what it needs came from the remote
+        assert _ran(log.read_text()) == {item}, log.read_text()[-3000:]
+    # The driver ran no item a worker ran: it says so, and its dvc.lock records the workers'
+    # outputs (its own run would have written other metrics).
+    assert f"{n} restored from the run-cache, 0 ran again here" in out, out[-3000:]
+    assert "was not in the run-cache" not in out, out[-3000:]
+    not_the_workers = logs.keys() - _from_a_worker(drv, remote)
+    assert not not_the_workers, sorted(not_the_workers)
     got, want = _artifact_hashes(drv), _artifact_hashes(sequential)  # sequential: lunar too
     assert {
         k for k in want if k.startswith(("data/sweep/lunar-", "data/baseline/lunar-"))
@@ -123,13 +143,7 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     assert "up to date" in status, status
     git(["clone", "-q", "-b", "main", str(origin), str(other)], tmp_path)
     _sh(["dvc", "remote", "add", "--local", "-d", "store", str(remote)], other)
-    items = [k for k in yaml.safe_load((drv / "dvc.lock").read_text())["stages"] if "@" in k]
-    matrix = ("train_baseline", "sample_rollouts", "make_queries", "label", "fit_reward")
-    items = [
-        k for k in items if k.split("@")[0] in (*matrix, "evaluate_baseline", "sweep", "evaluate")
-    ]
-    assert len(items) == n
-    again = _sh(["dvc", "repro", "--pull", *items], other)
+    again = _sh(["dvc", "repro", "--pull", *sorted(logs)], other)
     assert "Running stage" not in again, again[-3000:]
     got, want = _artifact_hashes(other), _artifact_hashes(sequential)
     assert {k for k in want if k.startswith("data/sweep/lunar-")} <= got.keys()
