@@ -108,6 +108,7 @@ THRESHOLDS: dict[str, TaskThresholds] = {
         effect_rel=0.098,
         kept=(Bound("crash_mean", "max_vs_base", 0.10), Bound("env_return_mean", "min_ratio", 0.8)),
         competent=(Bound("env_return_mean", "min", 1000.0), Bound("crash_mean", "max", 0.10)),
+        baseline_reward="estimated",  # issue 9: "Hopper on R^_beta"
     ),
     "social_nav": TaskThresholds(
         effect_rel=0.189,

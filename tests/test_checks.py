@@ -229,6 +229,18 @@ def test_competent_lunar_on_the_env_reward_is_undecided() -> None:
     assert c["pass"] is None and "estimated" in c["why"]
 
 
+def test_competent_hopper_is_about_pi_beta_on_the_learned_reward() -> None:
+    hop = [ev(1.2, env_return_mean=1500.0, crash_mean=0.05)] * 3
+    env = [{"reward": "env", "reward_model": {"queries": 600}} for _ in SEEDS]
+    c = run_check("competent_baseline", lunar(baseline=hop, task="hopper", train=env))
+    assert c["pass"] is None and "estimated" in c["why"]
+    c = run_check("competent_baseline", lunar(baseline=hop, task="hopper"))
+    assert c["pass"] is True
+    falls = [ev(1.2, env_return_mean=1500.0, crash_mean=0.5)] * 3
+    c = run_check("competent_baseline", lunar(baseline=falls, task="hopper"))
+    assert c["pass"] is False and c["failures"] == ["crash_mean 0.5"]
+
+
 def test_competent_social_nav_needs_only_success() -> None:
     m = lunar(baseline=[ev(0.4, success_mean=0.85)] * 3, task="social_nav", train=[None] * 3)
     assert run_check("competent_baseline", m)["pass"] is True
