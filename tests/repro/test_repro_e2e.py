@@ -28,6 +28,29 @@ def _artifact_hashes(repo: Path) -> dict[str, str]:
     return out
 
 
+def _clip_frames(repo: Path, rel: str) -> dict[str, bytes]:
+    """Every query clip under ``rel`` decoded to raw RGB frames."""
+    import imageio_ffmpeg
+
+    return {
+        p.name: b"".join(list(imageio_ffmpeg.read_frames(str(p)))[1:])
+        for p in sorted((repo / rel).glob("*.mp4"))
+    }
+
+
+def _same_artifacts(got_repo: Path, want_repo: Path) -> None:
+    """The data artifacts of ``got_repo`` are ``want_repo``'s: byte for byte, except the query
+    clips, whose decoded frames must be equal (libx264 at one thread was seen writing one byte
+    more into 1 of 20 smoke clips, in a worker's clone, with identical frames)."""
+    got, want = _artifact_hashes(got_repo), _artifact_hashes(want_repo)
+    for k in got:
+        if k.startswith("data/clips/") and got[k] != want[k]:
+            frames = _clip_frames(got_repo, k)
+            assert frames and frames == _clip_frames(want_repo, k), k
+        else:
+            assert got[k] == want[k], k
+
+
 def _smoke_params(repo: Path, tasks: list[str]) -> None:
     """The smoke profile for fewer tasks: what is parallel here does not depend on which tasks
     run, and every task runs through the whole pipeline in tests/test_e2e.py (keeps CI short)."""
@@ -137,7 +160,7 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     assert {
         k for k in want if k.startswith(("data/sweep/lunar-", "data/baseline/lunar-"))
     } <= got.keys()
-    assert got == {k: want[k] for k in got}
+    _same_artifacts(drv, sequential)
     assert not list((tmp_path / "prefpipe-work").iterdir())  # clones removed after success
     status = _sh(["dvc", "status"], drv)
     assert "up to date" in status, status
@@ -147,4 +170,4 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     assert "Running stage" not in again, again[-3000:]
     got, want = _artifact_hashes(other), _artifact_hashes(sequential)
     assert {k for k in want if k.startswith("data/sweep/lunar-")} <= got.keys()
-    assert got == {k: want[k] for k in got}  # the items and what they need; not the clips
+    _same_artifacts(other, sequential)  # the items and what they need; not the clips

@@ -1,0 +1,67 @@
+"""What the learned-reward audit costs, against the sweep items it protects (target <= 5%).
+
+Times ``prefpipe.pipeline.reward.audit_rewards`` (held-out episodes of a random policy, pi_beta
+and pi_beta with sampled actions, then every learned reward scored on them) on the outputs of a
+finished run, and divides by the mean wall time of that run's sweep items of the same task and
+seed (``reports/metrics/sweep/<task>-<Omega_H>-<seed>.json``).
+
+    python benchmarks/audit_cost.py --task lunar [--seed 0] [--repeats 3] [--root .]
+
+Run it in the workspace of a finished ``dvc repro`` (it reads data/baseline, data/reward and
+data/reward_beta), on an otherwise idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from prefpipe.config import load_params
+from prefpipe.pipeline.models import learned_reward_fn, load_reward
+from prefpipe.pipeline.reward import audit_rewards
+from prefpipe.training import set_single_thread
+from prefpipe.wrappers import LearnedReward
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--task", default="lunar", choices=["lunar", "hopper", "social_nav"])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--root", type=Path, default=Path())
+    args = ap.parse_args()
+    set_single_thread()
+    root, run = args.root, f"{args.task}-{args.seed}"
+    params = load_params(root / "params.yaml")
+    r_human = LearnedReward(load_reward(root / "data" / "reward" / f"{run}.pt", params, args.task))
+    r_beta = learned_reward_fn(params, args.task, root / "data" / "reward_beta" / f"{run}.pt")
+    times = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        audit_rewards(
+            params, args.task, args.seed, root / "data" / "baseline" / run, r_human, r_beta
+        )
+        times.append(time.perf_counter() - t0)
+    sweeps = sorted(
+        (root / "reports" / "metrics" / "sweep").glob(f"{args.task}-*-{args.seed}.json")
+    )
+    walls = [json.loads(p.read_text())["wall_seconds"] for p in sweeps]
+    audit = float(np.median(times))
+    print(
+        f"{run}: audit ({params.audit.episodes} episodes x 3 policies) {audit:.2f} s (median of "
+        f"{args.repeats}: {', '.join(f'{t:.2f}' for t in times)})"
+    )
+    if walls:
+        sweep = float(np.mean(walls))
+        print(
+            f"sweep items of {run}: {len(walls)}, mean wall {sweep:.1f} s; audit / sweep item "
+            f"{audit / sweep:.3f} (target <= 0.05)"
+        )
+
+
+if __name__ == "__main__":
+    main()
