@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from prefpipe.config import ParamsError, params_from_dict
-from prefpipe.data import Rollouts
+from prefpipe.data import Rollouts, Segments
 from prefpipe.pairs import (
     make_queries,
     pair_scores,
@@ -58,11 +58,18 @@ def test_same_time_pairs_start_together_in_other_episodes() -> None:
     query_segments(r, q, 5)  # every pair is a valid pair of windows
 
 
-def test_the_most_disputed_pairs_are_those_the_members_disagree_on() -> None:
+def _pairs_and_model(
+    n: int, query_seed: int, members: int, model_seed: int
+) -> tuple[Segments, Segments, RewardEnsemble]:
+    """``n`` random 5-step pairs of the test rollouts and an untrained ensemble."""
     r = make_rollouts(np.random.default_rng(0))
-    q = make_queries(r, 5, 40, 1, np.random.default_rng(0))
+    q = make_queries(r, 5, n, 1, np.random.default_rng(query_seed))
     a, b = query_segments(r, q, 5)
-    model = RewardEnsemble(r.input_dim, (8,), 4, seed=0)
+    return a, b, RewardEnsemble(r.input_dim, (8,), members, seed=model_seed)
+
+
+def test_the_most_disputed_pairs_are_those_the_members_disagree_on() -> None:
+    a, b, model = _pairs_and_model(40, 0, 4, 0)
     spread = pair_scores(model, a, b, "disagreement")
     assert spread.shape == (40,) and (spread >= 0).all() and spread.max() > 0
     keep = select_pairs(model, a, b, 5, "disagreement")
@@ -75,10 +82,7 @@ def test_the_most_disputed_pairs_are_those_the_members_disagree_on() -> None:
 
 
 def test_entropy_selection_keeps_the_pairs_whose_mean_preference_is_nearest_even() -> None:
-    r = make_rollouts(np.random.default_rng(0))
-    q = make_queries(r, 5, 60, 1, np.random.default_rng(1))
-    a, b = query_segments(r, q, 5)
-    model = RewardEnsemble(r.input_dim, (8,), 3, seed=1)
+    a, b, model = _pairs_and_model(60, 1, 3, 1)
     ent = pair_scores(model, a, b, "entropy")
     assert ent.shape == (60,) and (ent >= 0).all() and (ent <= np.log(2) + 1e-6).all()
     with torch.no_grad():
