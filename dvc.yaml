@@ -27,6 +27,7 @@ stages:
       - prefpipe/pipeline/baseline.py
       - prefpipe/pipeline/curves.py
       - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/online.py
       - prefpipe/pipeline/oracles.py
       - prefpipe/policy_checks.py
       - prefpipe/policy_io.py
@@ -588,6 +589,70 @@ stages:
       - reports/media/evaluate/${item.task}-${item.omega}-${item.seed}.mp4
       - reports/metrics/evaluate/${item.task}-${item.omega}-${item.seed}.json:
           cache: false
+
+  # The paper's Q3: preference RL from a random policy on R_H alone (no pi_beta, no R^_beta),
+  # for the tasks of scratch.tasks ([] in the default profile: no items).
+  scratch:
+    matrix:
+      task: ${scratch.tasks}
+      seed: ${seeds}
+    cmd: >-
+      python -m stages.cli scratch --params params.yaml --task ${item.task} --seed ${item.seed}
+      --out data/scratch/${item.task}-${item.seed}
+      --curve reports/plots/scratch/${item.task}-${item.seed}.tsv
+      --metrics reports/metrics/scratch/${item.task}-${item.seed}.json
+    deps:
+      - prefpipe/__init__.py
+      - prefpipe/config.py
+      - prefpipe/data.py
+      - prefpipe/envs
+      - prefpipe/human/__init__.py
+      - prefpipe/human/answers.py
+      - prefpipe/io.py
+      - prefpipe/oracle.py
+      - prefpipe/pairs.py
+      - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/curves.py
+      - prefpipe/pipeline/models.py
+      - prefpipe/pipeline/online.py
+      - prefpipe/pipeline/oracles.py
+      - prefpipe/pipeline/scratch.py
+      - prefpipe/policy_checks.py
+      - prefpipe/policy_io.py
+      - prefpipe/registration.py
+      - prefpipe/reward_model.py
+      - prefpipe/shapes.py
+      - prefpipe/tasks
+      - prefpipe/teachers.py
+      - prefpipe/training.py
+      - prefpipe/validation.py
+      - prefpipe/wrappers.py
+      - stages/__init__.py
+      - stages/common.py
+      - stages/scratch.py
+    params:
+      - scratch
+      - reward_model
+      - queries
+      - label
+      - task.${item.task}.ppo
+      - task.${item.task}.baseline_steps
+      - task.${item.task}.segment_length
+      - task.${item.task}.preference_weight
+      - task.${item.task}.tie_threshold
+      - task.${item.task}.env_kwargs
+    outs:
+      - data/scratch/${item.task}-${item.seed}
+      - reports/metrics/scratch/${item.task}-${item.seed}.json:
+          cache: false
+    plots:
+      - reports/plots/scratch/${item.task}-${item.seed}.tsv:
+          cache: false
+          title: "From scratch (Q3): task metric per episode"
+          x: step
+          y: metric
+          x_label: environment steps
+          y_label: task metric
 
   report:
     cmd: >-

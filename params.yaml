@@ -62,6 +62,14 @@ baseline:
   initial_queries: 200
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000,
            selection: uniform, candidates: 1}
+# The paper's Q3: preference RL from a random policy on R_H alone (Christiano et al. 2017): PPO
+# on R^_H, learned online from the teacher label.teacher, for task.<name>.baseline_steps (pi_beta's
+# budget); no pi_beta, no R^_beta. tasks: which tasks get such a run (each run seed); [] none.
+scratch:
+  tasks: []
+  initial_queries: 100
+  online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1400,
+           selection: uniform, candidates: 1}
 reward_model:
   hidden: [256, 256, 256]
   ensemble_size: 3

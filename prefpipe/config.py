@@ -14,7 +14,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal, Self
 
-import yaml
 from pydantic import BeforeValidator, ValidationError, model_validator
 
 from prefpipe.validation import (
@@ -32,6 +31,7 @@ from prefpipe.validation import (
     check,
     omega_part,
     one_line,
+    read_yaml_mapping,
     rule,
 )
 
@@ -127,6 +127,14 @@ class BaselineConfig(Section):
         q, m = self.initial_queries, self.online.max_queries
         check(q <= m, "initial_queries", q, f"must be <= online.max_queries ({m})")
         return self
+
+
+class ScratchConfig(BaselineConfig):
+    """The paper's Q3: PPO from a random policy on R^_H alone, learned online from the teacher
+    ``label.teacher`` (Christiano et al. 2017), for ``task.<name>.baseline_steps`` env steps."""
+
+    tasks: Seq[str]
+    """Tasks with a from-scratch run (one per run seed), a subset of ``tasks``; [] runs none."""
 
 
 class RewardModelConfig(Section):
@@ -315,6 +323,7 @@ class Params(Section):
     """The Omega_H values of the sweep; Omega_beta = 1 - Omega_H."""
     task: dict[str, TaskConfig]
     baseline: BaselineConfig
+    scratch: ScratchConfig
     reward_model: RewardModelConfig
     rollouts: RolloutsConfig
     queries: QueriesConfig
@@ -336,6 +345,11 @@ class Params(Section):
         for name in self.tasks:
             check(name in known, "tasks", name, unknown)
             check(name in self.task, f"task.{name}", NO_VALUE, "missing settings for a listed task")
+        scratch = list(self.scratch.tasks)
+        check(len(set(scratch)) == len(scratch), "scratch.tasks", scratch, "list each task once")
+        why = f"must be one of tasks ({', '.join(self.tasks)})"
+        for name in scratch:
+            check(name in self.tasks, "scratch.tasks", name, why)
         seeds = list(self.seeds)
         check(len(set(seeds)) == len(seeds), "seeds", seeds, "seeds must be distinct")
         rounds = list(self.human.render_rounds)
@@ -372,18 +386,6 @@ def params_from_dict(data: Mapping[str, Any], source: str = "params.yaml") -> Pa
         raise ParamsError(f"{source}: {one_line(err)}") from None
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: file not found") from None
-    except yaml.YAMLError as err:
-        raise ParamsError(f"{path}: not valid YAML: {err}") from None
-    if not isinstance(data, dict):
-        raise ParamsError(f"{path}: expected a mapping at the top level")
-    return data
-
-
 def load_params(path: Path | str = "params.yaml") -> Params:
     """Reads and validates a params file.
 
@@ -391,4 +393,4 @@ def load_params(path: Path | str = "params.yaml") -> Params:
         ParamsError: naming the file, the dotted key and the bad value.
     """
     path = Path(path)
-    return params_from_dict(_read_yaml(path), str(path))
+    return params_from_dict(read_yaml_mapping(path), str(path))

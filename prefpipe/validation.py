@@ -6,8 +6,10 @@ from __future__ import annotations
 import re
 import typing
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
+import yaml
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -94,6 +96,19 @@ class Section(BaseModel):
             why = f"unknown key; expected one of {', '.join(sorted(cls.model_fields))}"
             check(key in cls.model_fields, str(key), NO_VALUE, why)
         return data
+
+
+def read_yaml_mapping(path: Path) -> dict[str, Any]:
+    """A YAML file's top-level mapping; a missing file or bad YAML is one ParamsError line."""
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParamsError(f"{path}: file not found") from None
+    except yaml.YAMLError as err:
+        raise ParamsError(f"{path}: not valid YAML: {err}") from None
+    if not isinstance(data, dict):
+        raise ParamsError(f"{path}: expected a mapping at the top level")
+    return data
 
 
 # --- Errors --------------------------------------------------------------------------------

@@ -20,6 +20,7 @@ task:
     baseline_reward: estimated
 baseline:
   online: {update_every_steps: 40000, max_queries: 1400}
+scratch: {tasks: [lunar, hopper]}   # Q3: preference RL from scratch on R_H alone
 rollouts: {deterministic: false}
 queries: {n_queries: 100, rounds: 1}
 sweep:

@@ -30,6 +30,11 @@ baseline:
   initial_queries: 10
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20, selection: entropy,
            candidates: 2}
+scratch:
+  tasks: [lunar, hopper]
+  initial_queries: 10
+  online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20,
+           selection: disagreement, candidates: 2}
 reward_model: {hidden: [16, 16], ensemble_size: 2, epochs: 2, refit_epochs: 1, beta_refit_queries: 5}
 rollouts: {episodes: 2, deterministic: false, action_noise: [0.0, 0.5]}
 queries: {n_queries: 20, rounds: 2, end_fraction: 0.3}

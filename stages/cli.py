@@ -23,6 +23,7 @@ COMMANDS = {
     "label serve": "label_serve",
     "fit-reward": "fit_reward",
     "sweep": "sweep",
+    "scratch": "scratch",
     "evaluate": "evaluate",
     "ztest": "ztest",
     "report": "report",

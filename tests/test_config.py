@@ -74,6 +74,7 @@ def test_the_paper_and_smoke_profiles_hold_what_the_project_runs() -> None:
     base = load_params(BASE)
     assert {base.task_config(t).baseline_reward for t in base.task} == {"env"}
     assert {base.task_config(t).label_source for t in base.task} == {"oracle"}
+    assert paper.scratch.tasks == ("lunar", "hopper") and base.scratch.tasks == ()
     smoke = params_from_dict(profile_params(BASE, ROOT / "profiles" / "smoke.yaml"))
     assert smoke.reward_model.epochs == 2 and smoke.task_config("hopper").ppo.batch_size == 64
     assert smoke.task_config("hopper").ppo.gamma == base.task_config("hopper").ppo.gamma
@@ -373,3 +374,16 @@ def test_human_seed_must_be_a_run_seed(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["human"]["seed"] = 3
     _bad(d, r"human.seed = 3: must be one of seeds \(\[0\]\)")
+
+
+def test_scratch_tasks_must_be_listed_tasks(smoke_dict: dict) -> None:
+    d = copy.deepcopy(smoke_dict)
+    d["tasks"] = ["lunar", "social_nav"]  # smoke's scratch.tasks: [lunar, hopper]
+    msg = _bad(d, r"^params.yaml: scratch.tasks = 'hopper': must be one of tasks \(lunar, social")
+    assert msg == "params.yaml: scratch.tasks = 'hopper': must be one of tasks (lunar, social_nav)"
+    d["scratch"]["tasks"] = ["lunar", "lunar"]
+    _bad(d, r"scratch.tasks = \['lunar', 'lunar'\]: list each task once$")
+    d["scratch"]["tasks"] = []
+    assert params_from_dict(d).scratch.tasks == ()
+    d["scratch"]["initial_queries"] = 21
+    _bad(d, r"scratch.initial_queries = 21: must be <= online.max_queries \(20\)$")

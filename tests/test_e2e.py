@@ -76,6 +76,8 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     assert tasks == ["lunar", "social_nav", "hopper"]
     runs = [f"{t}-{s}" for t in tasks for s in params["seeds"]]
     items = [f"{t}-{o}-{s}" for t in tasks for o in params["omegas"] for s in params["seeds"]]
+    scratch = [f"{t}-{s}" for t in params["scratch"]["tasks"] for s in params["seeds"]]
+    assert scratch == ["lunar-0", "hopper-0"]  # the paper's Q3, from a random policy
     per_run = [
         "data/baseline/{r}/reward_beta.pt",
         "data/rollouts/{r}.npz",
@@ -91,6 +93,8 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
         "reports/index.html",
         "reports/metrics/report.json",
         *[f"reports/recordings/{i}.rrd" for i in items],
+        *[f"data/scratch/{r}/reward_human.pt" for r in scratch],
+        *[f"reports/plots/scratch/{r}.tsv" for r in scratch],
     ]:
         assert (repo / path).is_file(), path
     for folder in [*[f"data/baseline/{r}" for r in runs], *[f"data/sweep/{i}" for i in items]]:
@@ -101,9 +105,9 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
         assert "crowd-form" in (repo / "data" / "hits" / t / "hit_template.html").read_text()
     metrics = list((repo / "reports" / "metrics").rglob("*.json"))
     # 6 per-run stages (baseline, rollouts, queries, label, fit, evaluate_baseline), 3 per-task
-    # (render, hits, ztest), 2 matrix stages, the report and what it summarises
+    # (render, hits, ztest), 2 matrix stages, scratch's runs, the report and what it summarises
     assert len([m for m in metrics if m.parent.name != "summary" and m.name != "checks.json"]) == (
-        6 * len(runs) + 3 * len(tasks) + 2 * len(items) + 1
+        6 * len(runs) + 3 * len(tasks) + 2 * len(items) + len(scratch) + 1
     )
     for m in metrics:
         assert _finite(json.loads(m.read_text())), m

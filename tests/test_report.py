@@ -58,6 +58,7 @@ def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     dicts = isinstance(cfg["omegas"][0], dict)
     cfg |= {"tasks": list(TASKS), "seeds": list(SEEDS), "profile": "synthetic"}
     cfg["omegas"] = [{"beta": 1 - h, "human": h} if dicts else h for h in OMEGAS]
+    cfg["scratch"]["tasks"] = [t for t in cfg["scratch"]["tasks"] if t in TASKS]
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(cfg))
     mp = "reports/metrics/{}/{}.json"
     for t in TASKS:

@@ -13,12 +13,13 @@ def curve_rows(curve: list[dict[str, float]]) -> list[dict[str, float]]:
     return [{k: c[k] for k in CURVE_KEYS} for c in curve]
 
 
-def tail_stats(curve: list[dict[str, float]], n: int = 50) -> dict[str, float]:
-    """Means over the last ``n`` training episodes."""
+def tail_stats(
+    curve: list[dict[str, float]],
+    n: int = 50,
+    keys: tuple[str, ...] = ("env_return", "metric", "length"),
+) -> dict[str, float]:
+    """Means of ``keys`` over the last ``n`` training episodes."""
     tail = curve[-n:]
     if not tail:
         return {}
-    return {
-        f"last{n}_{k}": float(np.mean([c[k] for c in tail]))
-        for k in ("env_return", "metric", "length")
-    }
+    return {f"last{n}_{k}": float(np.mean([c[k] for c in tail])) for k in keys}

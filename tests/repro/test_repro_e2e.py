@@ -33,15 +33,17 @@ def _smoke_params(repo: Path, tasks: list[str]) -> None:
     run, and every task runs through the whole pipeline in tests/test_e2e.py (keeps CI short)."""
     data = profile_params(repo / "params.yaml", repo / "profiles" / "smoke.yaml")
     data["tasks"] = tasks
+    data["scratch"]["tasks"] = [t for t in data["scratch"]["tasks"] if t in tasks]
     (repo / "params.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
 
 
 def _n_matrix(repo: Path) -> int:
     """Matrix items: per task and seed train_baseline, sample_rollouts, make_queries, label,
-    fit_reward and evaluate_baseline; per task, Omega and seed sweep and evaluate."""
+    fit_reward and evaluate_baseline; per task, Omega and seed sweep and evaluate; per task of
+    scratch.tasks and seed scratch."""
     p = yaml.safe_load((repo / "params.yaml").read_text())
     runs = len(p["tasks"]) * len(p["seeds"])
-    return 6 * runs + 2 * runs * len(p["omegas"])
+    return 6 * runs + 2 * runs * len(p["omegas"]) + len(p["scratch"]["tasks"]) * len(p["seeds"])
 
 
 @pytest.fixture(scope="module")

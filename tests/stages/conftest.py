@@ -25,6 +25,7 @@ def workdir(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("stages")
     params = smoke_config()
     params["tasks"] = ["lunar"]  # the chain below runs one task; the e2e test runs them all
+    params["scratch"]["tasks"] = ["lunar"]  # a subset of tasks
     (d / "params.yaml").write_text(yaml.safe_dump(params))
     return d
 

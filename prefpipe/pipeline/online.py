@@ -1,0 +1,100 @@
+"""PPO from a random policy with a reward model learned online: what train_baseline and scratch
+share (they differ in who answers the queries and on which schedule)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
+
+from prefpipe.config import BaselineConfig, Params
+from prefpipe.data import Rollouts
+from prefpipe.oracle import PreferenceSource
+from prefpipe.pipeline.models import input_dim, new_model
+from prefpipe.tasks import get_task
+from prefpipe.training import (
+    PreferenceLearner,
+    RelabelingPPO,
+    collect_episodes,
+    make_ppo,
+    make_venv,
+    seed_envs,
+    set_single_thread,
+    train_with_preferences,
+)
+from prefpipe.wrappers import LearnedReward, RecordingVecEnv
+
+
+@dataclass
+class OnlineRun:
+    """A finished run: the policy, its envs and recorder (``rec.curve``: one row per training
+    episode), the learned reward with its queries and fits, and the timing figures."""
+
+    model: RelabelingPPO
+    venv: VecEnv
+    rec: RecordingVecEnv
+    learner: PreferenceLearner
+    timing: dict[str, float]
+
+
+def train_from_scratch(
+    params: Params,
+    task_name: str,
+    seed: int,
+    schedule: BaselineConfig,
+    source: Callable[[Rollouts], PreferenceSource],
+    *,
+    learned: bool,
+    progress: Callable[[str], None] = print,
+) -> OnlineRun:
+    """PPO from a random policy for ``task.<name>.baseline_steps`` env steps, with a reward model
+    learned from preferences on the way.
+
+    First ``schedule.initial_queries`` queries are cut from the random initial policy's
+    episodes and answered by ``source(those episodes)`` (a teacher scales its thresholds by
+    their returns); then PPO and ``schedule.online`` queries alternate. ``learned``: PPO trains
+    on the reward model, fitted before the first update and refitted after each batch of
+    queries (Christiano et al. 2017). Otherwise PPO trains on the env reward and the model is
+    fitted once, on all the queries, at the end. ``seed`` seeds PPO, the envs (env i:
+    ``1000 * seed + i``), the reward model and the choice of queries.
+    """
+    set_single_thread()
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    rng = np.random.default_rng(seed)
+    reward = new_model(params, input_dim(task, cfg), seed)
+    venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
+    model = make_ppo(venv, cfg.ppo, seed)
+    seed_envs(venv, seed)
+    model.reward_fn, model.recorder = (LearnedReward(reward) if learned else None), rec
+    # Label segments of the initial (random) policy's episodes first; with ``learned`` fit the
+    # model on them before the first PPO update, then alternate PPO and refits.
+    collect_episodes(model, venv, rec, min_steps=schedule.initial_queries * cfg.segment_length)
+    first = rec.recent_rollouts()
+    learner = PreferenceLearner(
+        reward,
+        source(first),
+        params.reward_model,
+        cfg.segment_length,
+        end_fraction=params.queries.end_fraction,
+        pairing=params.queries.pairing,
+        episode_uniform=params.queries.episode_uniform,
+        candidates=schedule.online.candidates,
+        selection=schedule.online.selection,
+    )
+    learner.query(first, schedule.initial_queries, rng)
+    if learned:
+        learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
+    rec.curve.clear()
+    rec.num_steps = 0
+    timing = train_with_preferences(
+        model, rec, cfg.baseline_steps, learner, schedule.online, rng, progress, refit=learned
+    )
+    if not learned:
+        t0 = time.perf_counter()
+        learner.fit(rng, params.reward_model.epochs, normalize=True, step=model.num_timesteps)
+        timing["fit_seconds"] += time.perf_counter() - t0
+    return OnlineRun(model, venv, rec, learner, timing)
