@@ -105,6 +105,7 @@ stages:
       - task.${item.task}.ppo
       - task.${item.task}.preference_weight
       - task.${item.task}.env_kwargs
+      - task.${item.task}.noise_hold
     outs:
       - data/rollouts/${item.task}-${item.seed}.npz
       - reports/metrics/sample_rollouts/${item.task}-${item.seed}.json:

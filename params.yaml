@@ -18,6 +18,7 @@ task:
     clip_every: 1            # every step is a frame
     preference_weight: 2.0   # R_H = R_beta + 2.0 * R_p
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
+    noise_hold: 1            # rollouts' action noise: a fresh draw every step
     env_kwargs: {}
     baseline_reward: env     # env | estimated (see baseline below)
     label_source: oracle     # oracle | human (answers in data/human/<task>/)
@@ -32,8 +33,11 @@ task:
     segment_length: 25       # 2.5 s at dt = 0.1 s
     clip_fps: 10             # real time: clips of 2.5 s
     clip_every: 1
-    preference_weight: 1.0   # R_H = R_beta + 1.0 * sfm_intensity per step
+    # R_H = R_beta + 3.0 * sfm_intensity per step: a third of the strict labels are decided by
+    # R_p (1.0: 17%, too few to teach the lever; docs/experiments/social-nav-2026-12-16.md).
+    preference_weight: 3.0
     tie_threshold: 0.1
+    noise_hold: 25           # one segment: noise drawn per step averages out over a segment
     env_kwargs: {}
     baseline_reward: env
     label_source: oracle
@@ -51,6 +55,7 @@ task:
     clip_every: 4            # 12.5 frames a second: MuJoCo frames cost 80 ms each here (EGL on a CPU)
     preference_weight: 5.0   # R_H = R_beta + 5.0 * height above 1.25 m (capped at 0.5 m)
     tie_threshold: 1.0
+    noise_hold: 1
     env_kwargs: {}
     baseline_reward: env
     label_source: oracle

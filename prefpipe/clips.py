@@ -189,7 +189,21 @@ def write_clip(frames: Sequence[np.ndarray], path: Path, fps: float) -> None:
             pix_fmt_out="yuv420p",
             macro_block_size=1,
             ffmpeg_log_level="error",
-            output_params=["-f", "mp4", "-movflags", "+faststart", "-threads", "1"],
+            # one encoder thread and bit-exact muxing: the same frames give the same bytes
+            output_params=[
+                "-f",
+                "mp4",
+                "-movflags",
+                "+faststart",
+                "-threads",
+                "1",
+                "-fflags",
+                "+bitexact",
+                "-flags:v",
+                "+bitexact",
+                "-map_metadata",
+                "-1",
+            ],
         )
         writer.send(None)  # start the generator
         for f in frames:

@@ -74,6 +74,10 @@ class TaskConfig(Section):
     clip_every: Annotated[int, GE1]
     """The query clips show every n-th step (at clip_fps / n frames a second): rendering, not
     physics, is their cost."""
+    noise_hold: Annotated[int, GE1]
+    """sample_rollouts holds each action-noise draw for this many steps (1: a fresh draw every
+    step). Noise drawn per step averages out over a segment, so a segment-long hold is what lets
+    the labels see what an action dimension is worth (docs/experiments/social-nav-2026-12-16.md)."""
     env_kwargs: dict[str, Any]
     baseline_reward: Literal["env", "estimated"]
     """How pi_beta is trained. ``env``: PPO on the env reward R_beta (R^_beta fitted on the side).

@@ -17,6 +17,7 @@ task:
     sweep_steps: 512
     segment_length: 10
     preference_weight: 0.25
+    noise_hold: 10           # one segment, as in params.yaml
     baseline_reward: estimated
   hopper:
     ppo: {n_envs: 2, n_steps: 128, batch_size: 64, n_epochs: 1, net_arch: [16, 16]}

@@ -211,3 +211,38 @@ def test_collect_episodes_ends_when_the_recorder_keeps_fewer_steps_than_asked() 
     rec.episodes = type(rec.episodes)(maxlen=2)
     collect_episodes(model, venv, rec, min_steps=600)
     assert sum(c["length"] for c in rec.curve) >= 600 and len(rec.episodes) == 2
+
+
+def test_held_noise_is_one_draw_per_hold_and_plain_noise_at_hold_one() -> None:
+    from prefpipe.pipeline.rollouts import HeldNoise
+
+    plain = np.random.default_rng(3)
+    one = HeldNoise(3, 1)
+    for _ in range(5):
+        np.testing.assert_array_equal(one((2,)), plain.standard_normal((2,)))
+
+    held = HeldNoise(3, 4)
+    draws = [held((2,)).copy() for _ in range(10)]
+    assert all(np.array_equal(draws[0], d) for d in draws[1:4])
+    assert not np.array_equal(draws[3], draws[4])
+    assert all(np.array_equal(draws[4], d) for d in draws[5:8])
+    held.reset()  # an episode starts: a fresh draw at once, not after the block ends
+    assert not np.array_equal(held((2,)), draws[8])
+    with pytest.raises(ValueError, match="noise_hold = 0"):
+        HeldNoise(0, 0)
+
+
+def test_run_policy_holds_the_action_noise_for_noise_hold_steps(tmp_path) -> None:
+    from prefpipe.pipeline.rollouts import run_policy
+    from prefpipe.policy_io import save_policy
+
+    cfg = smoke_task_config(ppo={"n_envs": 1, "n_steps": 16, "batch_size": 16, "net_arch": (4,)})
+    venv, _ = make_venv(LUNAR, cfg)
+    save_policy(make_ppo(venv, cfg.ppo, seed=0), venv, tmp_path / "p")
+    clean = run_policy(LUNAR, cfg, tmp_path / "p", 1, seed=7, deterministic=True)[0]
+    # noise 1e-3 keeps the trajectory (and so the policy's mean action) nearly the same
+    noisy = run_policy(LUNAR, cfg, tmp_path / "p", 1, 7, True, action_noise=1e-3, noise_hold=5)[0]
+    n = min(len(clean.act), len(noisy.act), 20)
+    delta = (noisy.act[:n] - clean.act[:n]) / 1e-3
+    np.testing.assert_allclose(delta[0:5], np.broadcast_to(delta[0], (5, 2)), atol=0.05)
+    assert np.abs(delta[5] - delta[4]).max() > 0.05

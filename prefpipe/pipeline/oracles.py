@@ -54,4 +54,6 @@ def oracle_for(
         return SyntheticOracle(task, preference_weight=0.0, error_rate=0.0, tie_threshold=0.0)
     if rollouts is None:
         raise ValueError("oracle_for(baseline=False) needs the rollouts for the teacher's margin")
-    return teachers_for(task, params, rollouts)[params.label.teacher]
+    cfg = params.task_config(task.name)
+    margin = return_margin(rollouts, task, cfg.preference_weight, cfg.segment_length)
+    return teacher_from(task, params, params.label.teacher, margin)

@@ -15,6 +15,26 @@ from prefpipe.tasks import Task, get_task
 from prefpipe.training import make_venv, set_single_thread
 
 
+class HeldNoise:
+    """Standard normal noise, a new draw every ``hold`` steps of an episode (``reset`` at its
+    start). With ``hold`` 1 it is ``rng.standard_normal`` at every step."""
+
+    def __init__(self, seed: int, hold: int) -> None:
+        if hold < 1:
+            raise ValueError(f"noise_hold = {hold}: must be >= 1")
+        self.rng, self.hold, self.step = np.random.default_rng(seed), hold, 0
+        self.draw = np.zeros(0)
+
+    def reset(self) -> None:
+        self.step = 0
+
+    def __call__(self, shape: tuple[int, ...]) -> np.ndarray:
+        if self.step % self.hold == 0:
+            self.draw = self.rng.standard_normal(shape)
+        self.step += 1
+        return self.draw
+
+
 def run_policy(
     task: Task,
     cfg: TaskConfig,
@@ -23,12 +43,15 @@ def run_policy(
     seed: int,
     deterministic: bool,
     action_noise: float = 0.0,
+    noise_hold: int = 1,
 ) -> list[Episode]:
     """Episodes of a saved policy (``policy_dir`` None: uniformly random actions), one env,
     episode i reset with seed ``seed + i``; ``action_noise`` > 0 adds Gaussian noise of that std
-    to every action (drawn from ``seed``), clipped to the action space."""
+    to every action (drawn from ``seed``, a new draw every ``noise_hold`` steps of an episode),
+    clipped to the action space."""
     set_single_thread()
     venv, rec = make_venv(task, cfg, n_envs=1)
+    noise = HeldNoise(seed, noise_hold)
     if policy_dir is None:
         space = venv.action_space
         space.seed(seed)
@@ -38,13 +61,12 @@ def run_policy(
     else:
         model = load_policy(policy_dir, venv, training=False)
 
-        noise = np.random.default_rng(seed)
         low, high = venv.action_space.low, venv.action_space.high  # type: ignore[attr-defined]
 
         def act(obs: np.ndarray) -> np.ndarray:
             a = model.predict(obs, deterministic=deterministic)[0]
             if action_noise:
-                a = np.clip(a + action_noise * noise.standard_normal(a.shape), low, high)
+                a = np.clip(a + action_noise * noise(a.shape), low, high)
                 a = a.astype(np.float32)  # what is stored is exactly what the env got
             return a
 
@@ -52,6 +74,7 @@ def run_policy(
     for i in range(episodes):
         venv.seed(seed + i)
         obs = venv.reset()
+        noise.reset()
         finished = len(rec.curve)  # grows by one per episode (rec.episodes is bounded)
         while len(rec.curve) == finished:
             obs, _, _, _ = venv.step(act(np.asarray(obs)))
@@ -71,7 +94,14 @@ def sample_rollouts(
     endings: dict[str, dict[str, float]] = {}
     for j, noise in enumerate(r.action_noise):  # level j resets with seeds seed + j * episodes + i
         part = run_policy(
-            task, cfg, policy_dir, r.episodes, r.seed + j * r.episodes, r.deterministic, noise
+            task,
+            cfg,
+            policy_dir,
+            r.episodes,
+            r.seed + j * r.episodes,
+            r.deterministic,
+            noise,
+            cfg.noise_hold,
         )
         kinds = [ending(task, ep) for ep in part]
         endings[f"noise_{noise}"] = {k: kinds.count(k) / len(kinds) for k in sorted(set(kinds))}
