@@ -660,6 +660,8 @@ stages:
       python -m stages.cli report --params params.yaml --out reports/index.html
       --metrics reports/metrics/report.json --checks reports/metrics/checks.json
       --summary-pattern "reports/metrics/summary/{task}.json"
+      --queries reports/metrics/queries.json --queries-level 0.9 --queries-keep 0.8
+      --queries-window 20
       --metrics-pattern "reports/metrics/{stage}/{item}.json"
       --curve-pattern "reports/plots/{stage}/{item}.tsv"
       --filmstrip-pattern "reports/media/{stage}/{item}.png"
@@ -708,6 +710,8 @@ stages:
       - reports/metrics/checks.json:
           cache: false
       - reports/metrics/report.json:
+          cache: false
+      - reports/metrics/queries.json:
           cache: false
     metrics:
       # What `dvc metrics show` / `dvc metrics diff` / `dvc exp show` list: a few numbers a task.

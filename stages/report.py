@@ -9,7 +9,7 @@ import typer
 
 from prefpipe.config import Params
 from prefpipe.io import write_metrics
-from prefpipe.report import ReportPaths, build_report
+from prefpipe.report import QueriesSpec, ReportPaths, build_report
 
 from .common import PARAMS, OutPath, ParamsOpt, load, run_stage, stage_errors
 
@@ -25,9 +25,12 @@ def _report(
     params_path: Path,
     checks: Path,
     summary_pattern: str,
+    queries: Path,
+    spec: QueriesSpec,
 ) -> dict[str, Any]:
-    result = build_report(params, paths, out, params_path)
+    result = build_report(params, paths, out, params_path, spec)
     write_metrics(result.checks, checks)
+    write_metrics(result.queries, queries)
     for task, s in result.summaries.items():
         write_metrics(s, Path(summary_pattern.format(task=task)))
     return result.metrics
@@ -39,6 +42,24 @@ def main(
     metrics: OutPath,
     checks: Annotated[Path, typer.Option(help="the acceptance checks, per task and check")],
     summary_pattern: Annotated[str, typer.Option(help="per-task summary JSON, with {task}")],
+    queries: Annotated[
+        Path, typer.Option(help="the queries-to-level table, per task and variant (JSON)")
+    ] = Path("reports/metrics/queries.json"),
+    queries_level: Annotated[
+        float,
+        typer.Option(
+            min=0.0,
+            max=1.0,
+            help="L: this share of the Omega_H = 1 policy's metric gain over pi_beta",
+        ),
+    ] = 0.9,
+    queries_keep: Annotated[
+        float,
+        typer.Option(min=0.0, max=1.0, help="at L, keep this share of pi_beta's env return"),
+    ] = 0.8,
+    queries_window: Annotated[
+        int, typer.Option(min=1, help="episodes of the rolling means on the curves")
+    ] = 20,
     metrics_pattern: Pattern = "reports/metrics/{stage}/{item}.json",
     curve_pattern: Pattern = "reports/plots/{stage}/{item}.tsv",
     filmstrip_pattern: Pattern = "reports/media/{stage}/{item}.png",
@@ -53,4 +74,19 @@ def main(
             )
         p = load(params)
         paths = ReportPaths(metrics_pattern, curve_pattern, filmstrip_pattern, clip_pattern)
-        run_stage("report", metrics, _report, p, paths, out, params, checks, summary_pattern)
+        if queries_level == 0:
+            raise typer.BadParameter("0: must be above 0", param_hint="--queries-level")
+        spec = QueriesSpec(queries_level, queries_keep, queries_window)
+        run_stage(
+            "report",
+            metrics,
+            _report,
+            p,
+            paths,
+            out,
+            params,
+            checks,
+            summary_pattern,
+            queries,
+            spec,
+        )

@@ -295,3 +295,52 @@ def test_repo_dvc_config_uses_the_offline_template() -> None:
         "run: dvc config plots.html_template ../dvc_plots/template.html"
     )
     assert (ROOT / ".dvc" / res.stdout.strip()).resolve() == TEMPLATE
+
+
+def test_queries_to_level_table_json_and_figures(tree: Path) -> None:
+    # pi_beta's curve ends at metric 50, return 230; Omega_H = 1 ends at 90: L = 50 + 0.9 * 40 = 86
+    for s in SEEDS:
+        rows = "step\tenv_return\tmetric\tqueries\n" + "".join(
+            f"{1000 * i}\t220\t{50 + 2 * i}\t{300 + 10 * i}\n" for i in range(21)
+        )
+        Path(f"reports/plots/sweep/lunar-1.0-{s}.tsv").parent.mkdir(parents=True, exist_ok=True)
+        Path(f"reports/plots/sweep/lunar-1.0-{s}.tsv").write_text(rows)
+        scratch = "step\tenv_return\tmetric\tqueries\n" + "".join(
+            f"{1000 * i}\t{100 if s else 220}\t{5 * i}\t{100 + 50 * i}\n" for i in range(40)
+        )
+        Path(f"reports/plots/scratch/lunar-{s}.tsv").parent.mkdir(parents=True, exist_ok=True)
+        Path(f"reports/plots/scratch/lunar-{s}.tsv").write_text(scratch)
+    argv = [
+        "report", "--params", "params.yaml", "--out", "reports/index.html",
+        "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",
+        "--summary-pattern", "reports/metrics/summary/{task}.json",
+        "--queries", "reports/metrics/queries.json", "--queries-window", "1",
+    ]  # fmt: skip
+    res = CliRunner().invoke(build(argv), argv)
+    assert res.exit_code == 0, res.output
+    q = json.loads((tree / "reports/metrics/queries.json").read_text())
+    lunar = q["lunar"]
+    assert [lv["level"] for lv in lunar["levels"]] == pytest.approx([86.0, 86.0])
+    boot = next(v for k, v in lunar["variants"].items() if k.startswith("bootstrapped, "))
+    assert boot["per_seed"] == [480, 480] and boot["mean"] == pytest.approx(480.0)
+    # scratch reaches 86 at metric 90 (episode 18, 1,000 queries) in seed 0; seed 1 keeps no
+    # return (100 < 0.8 * 230): not reached, so no mean
+    scratch = next(v for k, v in lunar["variants"].items() if k.startswith("scratch"))
+    assert scratch["per_seed"] == [1000, None] and scratch["mean"] is None
+    assert scratch["budget"] == [2050, 2050]
+    assert list(q["social_nav"]["variants"].values()) == [None]  # no curves, no scratch run
+    html = (tree / "reports/index.html").read_text()
+    assert "Queries saved: labelled queries to reach L" in html
+    assert "not reached (2050 used)" in html and "1 of 2" in html
+
+
+def test_bad_queries_options_are_one_error(tree: Path) -> None:
+    for opt, value in (("--queries-level", "0"), ("--queries-window", "0")):
+        argv = [
+            "report", "--params", "params.yaml", "--out", "reports/index.html",
+            "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",
+            "--summary-pattern", "reports/metrics/summary/{task}.json", opt, value,
+        ]  # fmt: skip
+        res = CliRunner().invoke(build(argv), argv)
+        assert res.exit_code != 0 and opt in res.output, res.output
+        assert not (tree / "reports/index.html").exists()

@@ -21,11 +21,12 @@ from prefpipe.config import Params
 from prefpipe.io import atomic_path
 from prefpipe.report.footer import footer, timings
 from prefpipe.report.inputs import ReportPaths, TaskInputs, load_task, omega_item, seed_item
-from prefpipe.report.plots import task_plots
+from prefpipe.report.plots import queries_plot, task_plots
+from prefpipe.report.queries import QueriesSpec, queries_table
 from prefpipe.report.tables import audit, human_seeds, summary, table_one, table_two
 from prefpipe.tasks import get_task
 
-__all__ = ["ReportPaths", "ReportResult", "build_report"]
+__all__ = ["QueriesSpec", "ReportPaths", "ReportResult", "build_report"]
 
 TEMPLATE = Path(__file__).parent.parent / "templates" / "report.html.j2"
 
@@ -40,6 +41,9 @@ class ReportResult:
     """task -> check name -> ``{"pass": ..., ...}`` (``reports/metrics/checks.json``)."""
     summaries: dict[str, dict[str, Any]]
     """task -> its compact summary (``reports/metrics/summary/<task>.json``)."""
+    queries: dict[str, dict[str, Any] | None]
+    """task -> its queries-to-level table (``reports/metrics/queries.json``; None for a task
+    with no Omega_H = 1 policy)."""
 
 
 def _data_uri(path: Path, mime: str) -> str | None:
@@ -83,7 +87,31 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return str(v)
 
 
-def _task_context(params: Params, paths: ReportPaths, inp: TaskInputs) -> dict[str, Any]:
+def _queries(
+    params: Params, inp: TaskInputs, spec: QueriesSpec, label: str
+) -> dict[str, Any] | None:
+    """The queries-to-level table and its two figures; None without an Omega_H = 1 policy."""
+    if 1.0 not in inp.sweep_curves:
+        return None
+    variants = {f"bootstrapped, {params.sweep.online.selection}": inp.sweep_curves[1.0]}
+    if inp.scratch_curves is not None:
+        variants[f"scratch, {params.scratch.online.selection}"] = inp.scratch_curves
+    top = next(iter(variants))
+    table = queries_table(inp.seeds, inp.baseline_curves, variants, top, spec)
+    levels = [lv["level"] for lv in table["levels"] if lv is not None]
+    level = sum(levels) / len(levels) if levels else None
+    title = f"{inp.task}: Ω_H = 1 against scratch"
+    ret = "episode return (env reward)"
+    table["plots"] = {
+        "metric": queries_plot(variants, "metric", label, title, spec.window, level),
+        "env_return": queries_plot(variants, "env_return", ret, title, spec.window),
+    }
+    return table
+
+
+def _task_context(
+    params: Params, paths: ReportPaths, inp: TaskInputs, spec: QueriesSpec
+) -> dict[str, Any]:
     task = get_task(inp.task)
     cfg = params.task_config(inp.task)
     w = cfg.preference_weight
@@ -114,6 +142,7 @@ def _task_context(params: Params, paths: ReportPaths, inp: TaskInputs) -> dict[s
             base_points,
         ),
         "media": _media(params, paths, inp.task, list(inp.omegas)),
+        "queries": _queries(params, inp, spec, metric_label),
         "seeds": list(inp.seeds),
         "per_seed": inp.per_seed,
         "ztest": inp.per_task["ztest"],
@@ -124,19 +153,25 @@ def _task_context(params: Params, paths: ReportPaths, inp: TaskInputs) -> dict[s
 
 
 def build_report(
-    params: Params, paths: ReportPaths, out_path: Path, params_path: Path | None = None
+    params: Params,
+    paths: ReportPaths,
+    out_path: Path,
+    params_path: Path | None = None,
+    queries: QueriesSpec | None = None,
 ) -> ReportResult:
     """Writes ``out_path`` from the artifacts of every item ``params`` lists.
 
     Args:
         params_path: the params file, hashed into the footer (None: "unknown").
+        queries: the queries-to-level table's options (None: :class:`QueriesSpec`'s defaults).
 
     Returns:
         The stage's metrics, the checks per task and the per-task summaries, for the stage to
         write.
     """
     inputs = [load_task(params, paths, t) for t in params.tasks]
-    tasks = [_task_context(params, paths, inp) for inp in inputs]
+    spec = queries or QueriesSpec()
+    tasks = [_task_context(params, paths, inp, spec) for inp in inputs]
     checks = {t["name"]: t["checks"] for t in tasks}
     time = timings(inputs)
     env = jinja2.Environment(
@@ -164,4 +199,10 @@ def build_report(
     summaries = {
         inp.task: summary(inp, params.task_config(inp.task).preference_weight) for inp in inputs
     }
-    return ReportResult(metrics, checks, summaries)
+    tables = {
+        t["name"]: None
+        if t["queries"] is None
+        else {k: v for k, v in t["queries"].items() if k != "plots"}
+        for t in tasks
+    }
+    return ReportResult(metrics, checks, summaries, tables)

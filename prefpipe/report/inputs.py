@@ -125,6 +125,8 @@ class TaskInputs:
     """Stage in :data:`OMEGA_STAGES` -> Omega_H -> metrics per seed."""
     baseline_curves: list[pd.DataFrame | None] = field(default_factory=list)
     sweep_curves: dict[float, list[pd.DataFrame | None]] = field(default_factory=dict)
+    scratch_curves: list[pd.DataFrame | None] | None = None
+    """The scratch stage's curve per seed; None when ``scratch.tasks`` does not list the task."""
     missing: list[str] = field(default_factory=list)
     """Paths of the inputs not found, for the "not run" list."""
 
@@ -175,6 +177,11 @@ def load_task(params: Params, paths: ReportPaths, task: str) -> TaskInputs:
         per_omega=per_omega,
         baseline_curves=[curve("train_baseline", seed_item(task, s)) for s in seeds],
         sweep_curves={h: [curve("sweep", omega_item(task, h, s)) for s in seeds] for h in omegas},
+        scratch_curves=(
+            [curve("scratch", seed_item(task, s)) for s in seeds]
+            if task in params.scratch.tasks
+            else None
+        ),
         missing=missing,
     )
 

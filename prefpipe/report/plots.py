@@ -19,6 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
+from prefpipe.report.queries import curve_by_queries
+
 R_BETA = r"$R_\beta$"
 RHAT_BETA = r"$\hat{R}_\beta$"
 RHAT_H = r"$\hat{R}_H$"
@@ -176,3 +178,35 @@ def task_plots(
             "Pareto view, true return vs metric",
         ),
     }
+
+
+def queries_plot(
+    variants: Mapping[str, Sequence[pd.DataFrame | None]],
+    column: str,
+    ylabel: str,
+    title: str,
+    window: int,
+    level: float | None = None,
+) -> str | None:
+    """``column`` against labelled queries used, one line per variant (mean over seeds) in its
+    95% band; a dashed line at ``level``. None when no variant has a curve."""
+    fig, ax = _axes()
+    drawn = 0
+    for i, (name, cs) in enumerate(variants.items()):
+        got = curve_by_queries(cs, column, window)
+        if got is None:
+            continue
+        grid, mean, low, high = got
+        ax.plot(grid, mean, lw=1.4, color=f"C{i}", label=name)
+        ax.fill_between(grid, low, high, color=f"C{i}", alpha=0.2, lw=0)
+        drawn += 1
+    if not drawn:
+        plt.close(fig)
+        return None
+    if level is not None:
+        ax.axhline(level, color="k", ls="--", lw=0.8, label="L (mean over seeds)")
+    ax.set_xlabel("labelled queries used")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1), frameon=False)
+    return _svg(fig)
