@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from prefpipe.config import Params, ParamsError, params_from_dict
+from prefpipe.validation import read_yaml_mapping
 
 
 def compose(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
@@ -40,16 +41,11 @@ def compose(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, An
 
 def _read_mapping(path: Path, *, empty_ok: bool = False) -> dict[str, Any]:
     try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: file not found") from None
-    except yaml.YAMLError as err:
-        raise ParamsError(f"{path}: not valid YAML: {err}") from None
-    if data is None and empty_ok:
-        return {}  # a profile with no differences (the default one)
-    if not isinstance(data, dict):
-        raise ParamsError(f"{path}: expected a mapping at the top level")
-    return data
+        return read_yaml_mapping(path)
+    except ParamsError:
+        if empty_ok and path.is_file() and yaml.safe_load(path.read_text()) is None:
+            return {}  # a profile with no differences (the default one)
+        raise
 
 
 def profile_params(base_path: Path | str, profile_path: Path | str) -> dict[str, Any]:
