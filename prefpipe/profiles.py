@@ -40,12 +40,13 @@ def compose(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, An
 
 
 def _read_mapping(path: Path, *, empty_ok: bool = False) -> dict[str, Any]:
-    try:
-        return read_yaml_mapping(path)
-    except ParamsError:
-        if empty_ok and path.is_file() and yaml.safe_load(path.read_text()) is None:
-            return {}  # a profile with no differences (the default one)
-        raise
+    if empty_ok:
+        try:
+            if yaml.safe_load(path.read_text()) is None:
+                return {}  # a profile with no differences (the default one)
+        except (OSError, yaml.YAMLError):
+            pass  # read_yaml_mapping says what is wrong, in one line
+    return read_yaml_mapping(path)
 
 
 def profile_params(base_path: Path | str, profile_path: Path | str) -> dict[str, Any]:
