@@ -49,11 +49,14 @@ system-deps:
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
 	fi
 
+# Two pytest workers, a test file each at a time (--dist loadfile): the end-to-end files run
+# side by side with the rest. PYTEST_WORKERS=0 runs them in this process.
+PYTEST_WORKERS ?= 2
 test: venv system-deps
 	ruff check .
 	ruff format --check .
 	mypy
-	pytest
+	pytest -n $(PYTEST_WORKERS) --dist loadfile
 
 lint: venv
 	ruff check . && ruff format --check . && mypy

@@ -60,6 +60,12 @@ def main(
     queries_window: Annotated[
         int, typer.Option(min=1, help="episodes of the rolling means on the curves")
     ] = 20,
+    queries_variant: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="NAME=PATTERN: another run's Omega_H = 1 sweep curves ({item}) in the table"
+        ),
+    ] = None,
     metrics_pattern: Pattern = "reports/metrics/{stage}/{item}.json",
     curve_pattern: Pattern = "reports/plots/{stage}/{item}.tsv",
     filmstrip_pattern: Pattern = "reports/media/{stage}/{item}.png",
@@ -76,7 +82,16 @@ def main(
         paths = ReportPaths(metrics_pattern, curve_pattern, filmstrip_pattern, clip_pattern)
         if queries_level == 0:
             raise typer.BadParameter("0: must be above 0", param_hint="--queries-level")
-        spec = QueriesSpec(queries_level, queries_keep, queries_window)
+        variants: dict[str, str] = {}
+        for v in queries_variant or []:
+            name, sep, pattern = v.partition("=")
+            if not sep or not name or "{item}" not in pattern:
+                raise typer.BadParameter(
+                    f"{v!r}: want NAME=PATTERN, PATTERN with {{item}}",
+                    param_hint="--queries-variant",
+                )
+            variants[name] = pattern
+        spec = QueriesSpec(queries_level, queries_keep, queries_window, variants)
         run_stage(
             "report",
             metrics,

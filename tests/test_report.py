@@ -315,7 +315,11 @@ def test_queries_to_level_table_json_and_figures(tree: Path) -> None:
         "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",
         "--summary-pattern", "reports/metrics/summary/{task}.json",
         "--queries", "reports/metrics/queries.json", "--queries-window", "1",
+        "--queries-variant", "other run=reports/plots/other/{item}.tsv",
     ]  # fmt: skip
+    other = "step\tenv_return\tmetric\tqueries\n1\t220\t86\t150\n"
+    Path("reports/plots/other").mkdir(parents=True)
+    Path("reports/plots/other/lunar-1.0-0.tsv").write_text(other)  # seed 0 only
     res = CliRunner().invoke(build(argv), argv)
     assert res.exit_code == 0, res.output
     q = json.loads((tree / "reports/metrics/queries.json").read_text())
@@ -328,14 +332,16 @@ def test_queries_to_level_table_json_and_figures(tree: Path) -> None:
     scratch = next(v for k, v in lunar["variants"].items() if k.startswith("scratch"))
     assert scratch["per_seed"] == [1000, None] and scratch["mean"] is None
     assert scratch["budget"] == [2050, 2050]
-    assert list(q["social_nav"]["variants"].values()) == [None]  # no curves, no scratch run
+    assert lunar["variants"]["other run"]["per_seed"] == [150, None]
+    assert set(q["social_nav"]["variants"].values()) == {None}  # no curves, no scratch run
     html = (tree / "reports/index.html").read_text()
     assert "Queries saved: labelled queries to reach L" in html
     assert "not reached (2050 used)" in html and "1 of 2" in html
 
 
 def test_bad_queries_options_are_one_error(tree: Path) -> None:
-    for opt, value in (("--queries-level", "0"), ("--queries-window", "0")):
+    bad = (("--queries-level", "0"), ("--queries-window", "0"), ("--queries-variant", "x=a.tsv"))
+    for opt, value in bad:
         argv = [
             "report", "--params", "params.yaml", "--out", "reports/index.html",
             "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",

@@ -20,7 +20,14 @@ from prefpipe.checks import run_checks
 from prefpipe.config import Params
 from prefpipe.io import atomic_path
 from prefpipe.report.footer import footer, timings
-from prefpipe.report.inputs import ReportPaths, TaskInputs, load_task, omega_item, seed_item
+from prefpipe.report.inputs import (
+    ReportPaths,
+    TaskInputs,
+    load_task,
+    omega_item,
+    read_curve,
+    seed_item,
+)
 from prefpipe.report.plots import queries_plot, task_plots
 from prefpipe.report.queries import QueriesSpec, queries_table
 from prefpipe.report.tables import audit, human_seeds, summary, table_one, table_two
@@ -94,6 +101,9 @@ def _queries(
     if 1.0 not in inp.sweep_curves:
         return None
     variants = {f"bootstrapped, {params.sweep.online.selection}": inp.sweep_curves[1.0]}
+    for name, pattern in spec.variants.items():  # other runs' Omega_H = 1 sweeps
+        items = [omega_item(inp.task, 1.0, s) for s in inp.seeds]
+        variants[name] = [read_curve(Path(pattern.format(item=i))) for i in items]
     if inp.scratch_curves is not None:
         variants[f"scratch, {params.scratch.online.selection}"] = inp.scratch_curves
     top = next(iter(variants))

@@ -21,7 +21,7 @@ A seed whose Omega_H = 1 policy gained nothing over pi_beta has no level (None).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,9 @@ class QueriesSpec:
     """Share of pi_beta's env return a run must keep while at the level."""
     window: int = 20
     """Episodes of the rolling means (and of the curves' tails that set the level)."""
+    variants: Mapping[str, str] = field(default_factory=dict)
+    """More bootstrapped Omega_H = 1 runs to compare (another query selection, say): name ->
+    the pattern of their sweep curves, with ``{item}`` (``<task>-1.0-<seed>``)."""
 
     def __post_init__(self) -> None:
         if not 0 < self.level <= 1:
@@ -48,6 +51,9 @@ class QueriesSpec:
             raise ValueError(f"queries keep = {self.keep}: must be in [0, 1]")
         if self.window < 1:
             raise ValueError(f"queries window = {self.window}: must be >= 1")
+        for name, pattern in self.variants.items():
+            if "{item}" not in pattern:
+                raise ValueError(f"queries variant {name!r}: {pattern!r} has no {{item}}")
 
 
 def _usable(c: pd.DataFrame | None) -> bool:
