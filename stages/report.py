@@ -44,7 +44,7 @@ def main(
     summary_pattern: Annotated[str, typer.Option(help="per-task summary JSON, with {task}")],
     queries: Annotated[
         Path, typer.Option(help="the queries-to-level table, per task and variant (JSON)")
-    ] = Path("reports/metrics/queries.json"),
+    ],
     queries_level: Annotated[
         float,
         typer.Option(

@@ -102,6 +102,8 @@ def _run_stage(tree: Path) -> Any:
         "reports/metrics/report.json",
         "--checks",
         "reports/metrics/checks.json",
+        "--queries",
+        "reports/metrics/queries.json",
         "--summary-pattern",
         "reports/metrics/summary/{task}.json",
     ]
@@ -346,6 +348,7 @@ def test_bad_queries_options_are_one_error(tree: Path) -> None:
             "report", "--params", "params.yaml", "--out", "reports/index.html",
             "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",
             "--summary-pattern", "reports/metrics/summary/{task}.json", opt, value,
+            "--queries", "reports/metrics/queries.json",
         ]  # fmt: skip
         res = CliRunner().invoke(build(argv), argv)
         assert res.exit_code != 0 and opt in res.output, res.output

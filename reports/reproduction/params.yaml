@@ -36,6 +36,7 @@ task:
     clip_every: 1
     preference_weight: 2.0
     tie_threshold: 0.5
+    noise_hold: 1
     env_kwargs: {}
     baseline_reward: env
     label_source: oracle
@@ -60,8 +61,9 @@ task:
     segment_length: 25
     clip_fps: 10
     clip_every: 1
-    preference_weight: 1.0
+    preference_weight: 3.0
     tie_threshold: 0.1
+    noise_hold: 25
     env_kwargs: {}
     baseline_reward: env
     label_source: oracle
@@ -88,6 +90,7 @@ task:
     clip_every: 4
     preference_weight: 5.0
     tie_threshold: 1.0
+    noise_hold: 1
     env_kwargs: {}
     baseline_reward: env
     label_source: oracle
@@ -99,6 +102,18 @@ baseline:
     queries_per_update: 50
     update_every_steps: 25000
     max_queries: 1000
+    selection: uniform
+    candidates: 1
+scratch:
+  tasks:
+  - lunar
+  - hopper
+  initial_queries: 100
+  online:
+    enabled: true
+    queries_per_update: 50
+    update_every_steps: 25000
+    max_queries: 1400
     selection: uniform
     candidates: 1
 reward_model:

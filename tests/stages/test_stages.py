@@ -143,12 +143,15 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
         f"{d}/media/{{stage}}/{{item}}.mp4",
         "--checks",
         d / "checks.json",
+        "--queries",
+        d / "queries.json",
         "--summary-pattern",
         f"{d}/summary/{{task}}.json",
     )
     assert res.exit_code == 0, res.output
     checks = json.loads((d / "checks.json").read_text())
     assert "lunar" in checks and (d / "summary" / "lunar.json").is_file()
+    assert "lunar" in json.loads((d / "queries.json").read_text())
     html = (d / "index.html").read_text()
     assert "Table I" in html and "<svg" in html and "http" not in html.split("<svg")[0]
 
