@@ -106,11 +106,15 @@ def test_dvc_repro_smoke_then_one_omega_change(tmp_path: Path) -> None:
     metrics = list((repo / "reports" / "metrics").rglob("*.json"))
     # 6 per-run stages (baseline, rollouts, queries, label, fit, evaluate_baseline), 3 per-task
     # (render, hits, ztest), 2 matrix stages, scratch's runs, the report and what it summarises
-    assert len([m for m in metrics if m.parent.name != "summary" and m.name != "checks.json"]) == (
+    # (summary/, checks.json, queries.json)
+    derived = ("checks.json", "queries.json")
+    assert len([m for m in metrics if m.parent.name != "summary" and m.name not in derived]) == (
         6 * len(runs) + 3 * len(tasks) + 2 * len(items) + len(scratch) + 1
     )
     for m in metrics:
         assert _finite(json.loads(m.read_text())), m
+    queries = json.loads((repo / "reports/metrics/queries.json").read_text())
+    assert set(queries) == set(tasks) and "scratch, disagreement" in queries["lunar"]["variants"]
     fit = json.loads((repo / "reports/metrics/fit_reward/lunar-0.json").read_text())
     assert "val_accuracy" in fit and "audit_human_kendall_all" in fit
 
