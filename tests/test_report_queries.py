@@ -74,6 +74,23 @@ def test_queries_table_reports_per_seed_and_an_interval_only_when_all_reached() 
     assert table["variants"]["none"] is None
 
 
+def test_queries_table_summarises_only_the_seeds_a_variant_ran() -> None:
+    spec = QueriesSpec(level=1.0, keep=0.0, window=1)
+    base = [curve([0.0], 1.0, [0])] * 3
+    boot = [
+        curve([0, 2], 1.0, [300, 320]),
+        curve([0, 2], 1.0, [300, 340]),
+        curve([0, 2], 1.0, [300, 360]),
+    ]
+    other = [curve([0, 2], 1.0, [300, 310]), None, curve([0, 2], 1.0, [300, 330])]
+    v = queries_table([0, 1, 2], base, {"boot": boot, "other": other}, "boot", spec)["variants"]
+    o = v["other"]
+    assert o["ran"] == [True, False, True] and o["per_seed"] == [310, None, 330]
+    assert o["seeds"] == 2 and o["reached"] == 2  # seed 1 not run: not counted as not reached
+    assert o["mean"] == pytest.approx(320.0) and o["low"] < 320.0 < o["high"]
+    assert v["boot"]["ran"] == [True] * 3 and v["boot"]["seeds"] == 3
+
+
 def test_curve_by_queries_steps_each_seed_and_bands_over_seeds() -> None:
     a = curve([0, 2, 4], 1.0, [0, 10, 20])
     b = curve([2, 4, 6], 1.0, [0, 10, 20])

@@ -110,7 +110,7 @@ def _queries(
     table = queries_table(inp.seeds, inp.baseline_curves, variants, top, spec)
     levels = [lv["level"] for lv in table["levels"] if lv is not None]
     level = sum(levels) / len(levels) if levels else None
-    title = f"{inp.task}: Ω_H = 1 against scratch"
+    title = f"{inp.task}: Ω_H = 1 runs" + (" against scratch" if inp.scratch_curves else "")
     ret = "episode return (env reward)"
     table["plots"] = {
         "metric": queries_plot(variants, "metric", label, title, spec.window, level),

@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-from prefpipe.report.queries import curve_by_queries
+from prefpipe.report.queries import curve_by_queries, rolling_mean
 
 R_BETA = r"$R_\beta$"
 RHAT_BETA = r"$\hat{R}_\beta$"
@@ -54,10 +54,7 @@ def _svg(fig: Any) -> str:
 
 
 def _smooth(y: np.ndarray, n: int = 20) -> np.ndarray:
-    if len(y) < 2:
-        return y
-    s = pd.Series(y).rolling(min(n, len(y)), min_periods=1).mean()
-    return np.asarray(s.to_numpy(), dtype=float)
+    return y if len(y) < 2 else rolling_mean(y, n)
 
 
 def mean_curve(curves: Sequence[pd.DataFrame], column: str) -> tuple[np.ndarray, np.ndarray]:

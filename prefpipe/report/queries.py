@@ -111,18 +111,27 @@ def seed_level(
     return SeedLevel(base, top, base + spec.level * (top - base), floor)
 
 
-def _summary(values: Sequence[int | None]) -> dict[str, Any]:
-    """Per seed, and mean with a 95% t-interval only when every seed reached the level."""
+def rolling_mean(y: np.ndarray | pd.Series, window: int) -> np.ndarray:
+    """Trailing mean over ``window`` values (fewer at the start), as float."""
+    s = pd.Series(np.asarray(y, dtype=float))
+    return np.asarray(s.rolling(window, min_periods=1).mean().to_numpy(), dtype=float)
+
+
+def _summary(values: Sequence[int | None], ran: Sequence[bool]) -> dict[str, Any]:
+    """Per seed, and mean with a 95% t-interval only when every seed that ran reached the
+    level. A seed with no run (``ran`` false) is neither reached nor "not reached"."""
     reached = [v for v in values if v is not None]
+    n_ran = sum(bool(r) for r in ran)
     out: dict[str, Any] = {
         "per_seed": list(values),
+        "ran": [bool(r) for r in ran],
         "reached": len(reached),
-        "seeds": len(values),
+        "seeds": n_ran,
         "mean": None,
         "low": None,
         "high": None,
     }
-    if values and len(reached) == len(values):
+    if n_ran and len(reached) == n_ran:
         iv = t_interval([float(v) for v in reached])
         out.update(mean=iv.mean, low=iv.low, high=iv.high)
     return out
@@ -139,7 +148,8 @@ def queries_table(
 
     ``top`` names the variant whose final metric sets L (the bootstrapped Omega_H = 1 sweep).
     Returns ``{"levels": [...per seed or None], "variants": {name: summary}}``, where a summary
-    is that of :func:`_summary`, or None for a variant with no curve at all.
+    is that of :func:`_summary`, or None for a variant with no curve at all. A seed whose L is
+    None (no gain) counts as run but not reached: no level, no queries to it.
     """
     levels = [seed_level(b, t, spec) for b, t in zip(baseline_curves, variants[top], strict=True)]
     out: dict[str, Any] = {
@@ -156,13 +166,14 @@ def queries_table(
             continue
         per_seed: list[int | None] = []
         budget: list[int | None] = []
+        ran = [c is not None and _usable(c) for c in curves]
         for lv, c in zip(levels, curves, strict=True):
             if lv is None or c is None or not _usable(c):
                 per_seed.append(None)
             else:
                 per_seed.append(queries_to_level(c, lv.level, lv.min_return, spec.window))
             budget.append(int(c["queries"].max()) if c is not None and _usable(c) else None)
-        out["variants"][name] = {**_summary(per_seed), "budget": budget}
+        out["variants"][name] = {**_summary(per_seed, ran), "budget": budget}
     return out
 
 
@@ -179,7 +190,7 @@ def curve_by_queries(
     series = []
     for c in usable:
         c = c.sort_values("step", kind="stable")
-        y = c[column].rolling(window, min_periods=1).mean().to_numpy(float)
+        y = rolling_mean(c[column], window)
         series.append((c["queries"].to_numpy(float), y))
     lo = max(float(q.min()) for q, _ in series)
     hi = min(float(q.max()) for q, _ in series)
