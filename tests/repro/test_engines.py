@@ -80,7 +80,15 @@ def test_interrupt_sends_sigint_then_sigkill_after_the_grace_period() -> None:
 def test_local_runner_cancel_stops_the_running_item_and_starts_no_more(tmp_path: Path) -> None:
     runner = LocalRunner()
     rcs: list[int] = []
-    cmd = [PYTHON, "-c", "import time; print('up', flush=True); time.sleep(60)"]
+    # The item takes SIGINT's default action even where pytest runs with SIGINT ignored (a
+    # background job of a non-interactive shell, whose children inherit the ignore): cancel's
+    # SIGINT must stop it, not the SIGKILL after the grace period.
+    cmd = [
+        PYTHON,
+        "-c",
+        "import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "print('up', flush=True); time.sleep(60)",
+    ]
     log = tmp_path / "a.log"
     thread = threading.Thread(target=lambda: rcs.append(runner.run("a", cmd, tmp_path, log)))
     thread.start()
