@@ -167,12 +167,18 @@ def queries_table(
         per_seed: list[int | None] = []
         budget: list[int | None] = []
         ran = [c is not None and _usable(c) for c in curves]
-        for lv, c in zip(levels, curves, strict=True):
-            if lv is None or c is None or not _usable(c):
-                per_seed.append(None)
+        for lv, c, r in zip(levels, curves, ran, strict=True):
+            if r and c is not None:
+                hit = (
+                    None
+                    if lv is None
+                    else queries_to_level(c, lv.level, lv.min_return, spec.window)
+                )
+                per_seed.append(hit)
+                budget.append(int(c["queries"].max()))
             else:
-                per_seed.append(queries_to_level(c, lv.level, lv.min_return, spec.window))
-            budget.append(int(c["queries"].max()) if c is not None and _usable(c) else None)
+                per_seed.append(None)
+                budget.append(None)
         out["variants"][name] = {**_summary(per_seed, ran), "budget": budget}
     return out
 
