@@ -80,8 +80,6 @@ stages:
       - prefpipe/config.py
       - prefpipe/data.py
       - prefpipe/envs
-      - prefpipe/human/__init__.py
-      - prefpipe/human/answers.py
       - prefpipe/io.py
       - prefpipe/oracle.py
       - prefpipe/pairs.py

@@ -1,7 +1,7 @@
 """Realistic synthetic teachers (B-Pref, Lee et al. 2021): the oracle, with people's failings.
 
 Each teacher answers from R_H = R_beta + w * R_p summed over a segment's real steps, as
-:class:`prefpipe.oracle.SyntheticOracle` does, and adds B-Pref's irrationalities (its
+the paper's synthetic oracle does (:meth:`Teacher.oracle`), and adds B-Pref's irrationalities (its
 ``get_label``): it skips pairs whose better segment returns less than ``skip_threshold``
 (answer (0, 0)), calls pairs equal whose returns differ by less than ``equal_threshold``
 (0.5, 0.5), weighs step k of an H-step segment by gamma^(H-1-k) when it decides (myopic), chooses
@@ -44,8 +44,8 @@ def return_margin(rollouts: Rollouts, task: Task, preference_weight: float, k: i
 class Teacher:
     """A B-Pref simulated teacher of one task; a :class:`~prefpipe.oracle.PreferenceSource`.
 
-    With ``beta=None, gamma=1, skip_threshold=0`` it is the synthetic oracle with error rate
-    ``mistake`` and tie threshold ``equal_threshold``, drawing the same random numbers.
+    With ``beta=None, gamma=1`` and no skip it is the paper's synthetic oracle
+    (:meth:`oracle`): error rate ``mistake``, tie threshold ``equal_threshold``.
     """
 
     task: Task
@@ -74,6 +74,30 @@ class Teacher:
         for field, value, ok, want in bad:
             if not ok:
                 raise ValueError(f"teacher {self.name}: {field} = {value!r}: must be {want}")
+
+    @classmethod
+    def oracle(
+        cls,
+        task: Task,
+        preference_weight: float,
+        error_rate: float = 0.0,
+        tie_threshold: float = 0.0,
+        name: str = "oracle",
+    ) -> Teacher:
+        """The synthetic oracle (paper Sec. V-A): prefers the higher summed R_beta +
+        preference_weight * R_p, ties within ``tie_threshold``, flips a strict answer with
+        probability ``error_rate``, never skips. Weight 0 and error 0: the baseline's
+        heuristic on R_beta."""
+        return cls(
+            task,
+            preference_weight=preference_weight,
+            beta=None,
+            gamma=1.0,
+            mistake=error_rate,
+            skip_threshold=float("-inf"),
+            equal_threshold=tie_threshold,
+            name=name,
+        )
 
     def step_rewards(self, seg: Segments) -> np.ndarray:
         """R_H per step, zero on absorbing steps, ``[Q, k]``."""

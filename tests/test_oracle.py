@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from prefpipe.data import Segments
-from prefpipe.oracle import SyntheticOracle
 from prefpipe.tasks import get_task
+from prefpipe.teachers import Teacher
 
 LUNAR = get_task("lunar")
 
@@ -23,8 +23,8 @@ def _segments(rng: np.random.Generator, q: int, k: int, scale: float = 1.0) -> S
 def test_error_rate_is_measured_on_many_pairs() -> None:
     rng = np.random.default_rng(0)
     a, b = _segments(rng, 20_000, 5, scale=10), _segments(rng, 20_000, 5, scale=10)
-    truth = SyntheticOracle(LUNAR, 0.0, error_rate=0.0).label(a, b, rng)
-    noisy = SyntheticOracle(LUNAR, 0.0, error_rate=0.1).label(a, b, rng)
+    truth = Teacher.oracle(LUNAR, 0.0, error_rate=0.0).label(a, b, rng)
+    noisy = Teacher.oracle(LUNAR, 0.0, error_rate=0.1).label(a, b, rng)
     flipped = np.mean(truth[:, 0] != noisy[:, 0])
     assert flipped == pytest.approx(0.1, abs=0.01)
     assert np.all(noisy.sum(axis=1) == 1)
@@ -33,7 +33,7 @@ def test_error_rate_is_measured_on_many_pairs() -> None:
 def test_zero_error_prefers_the_higher_return_and_ties_within_threshold() -> None:
     rng = np.random.default_rng(1)
     a, b = _segments(rng, 2000, 4), _segments(rng, 2000, 4)
-    oracle = SyntheticOracle(LUNAR, 0.0, error_rate=0.0, tie_threshold=0.5)
+    oracle = Teacher.oracle(LUNAR, 0.0, error_rate=0.0, tie_threshold=0.5)
     labels = oracle.label(a, b, rng)
     diff = a.env_reward.sum(1) - b.env_reward.sum(1)
     tie = np.abs(diff) < 0.5
@@ -46,7 +46,7 @@ def test_zero_error_prefers_the_higher_return_and_ties_within_threshold() -> Non
 def test_ties_are_not_flipped() -> None:
     rng = np.random.default_rng(2)
     a = _segments(rng, 500, 3)
-    labels = SyntheticOracle(LUNAR, 0.0, error_rate=0.5, tie_threshold=1e9).label(a, a, rng)
+    labels = Teacher.oracle(LUNAR, 0.0, error_rate=0.5, tie_threshold=1e9).label(a, a, rng)
     assert np.all(labels == 0.5)
 
 
@@ -59,16 +59,16 @@ def test_preference_term_decides_between_equal_env_returns() -> None:
     a.features[0, :, 3] = -0.2  # vy < 0: descending
     b.features[0, :, 0] = -0.3  # left side
     b.features[0, :, 3] = -0.2
-    labels = SyntheticOracle(LUNAR, 1.0).label(a, b, np.random.default_rng(0))
+    labels = Teacher.oracle(LUNAR, 1.0).label(a, b, np.random.default_rng(0))
     assert tuple(labels[0]) == (1.0, 0.0)
-    assert SyntheticOracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(k * 0.2)
+    assert Teacher.oracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(k * 0.2)
 
 
 def test_absorbing_steps_count_zero() -> None:
     a = _segments(np.random.default_rng(0), 1, 4, scale=0.0)
     a.features[0, :, 0], a.features[0, :, 3] = 0.3, -0.25
     a.mask[0, 2:] = 0
-    assert SyntheticOracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(0.5)
+    assert Teacher.oracle(LUNAR, 1.0).returns(a)[0] == pytest.approx(0.5)
 
 
 def test_lunar_metric_is_the_share_of_airborne_steps_right_of_the_pad() -> None:

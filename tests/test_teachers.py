@@ -12,7 +12,6 @@ import pytest
 from prefpipe.config import ParamsError, params_from_dict
 from prefpipe.data import DataError, Segments
 from prefpipe.human.answers import PREFER_A, PREFER_B, TIE
-from prefpipe.oracle import SyntheticOracle
 from prefpipe.pipeline.oracles import heuristic_for, oracle_for, teacher_from, teachers_for
 from prefpipe.report.inputs import TaskInputs
 from prefpipe.report.tables import table_two
@@ -89,12 +88,13 @@ def test_the_oracle_teacher_gives_exactly_todays_labels(smoke_params) -> None:
     ref = _today(cfg.preference_weight, 0.1, cfg.tie_threshold, a, b, np.random.default_rng(7))
     np.testing.assert_array_equal(mine, ref)
     assert 0 < _share(mine, TIE) < 1  # the tie threshold is in play
-    old = SyntheticOracle(LUNAR, cfg.preference_weight, 0.1, cfg.tie_threshold)
+    old = Teacher.oracle(LUNAR, cfg.preference_weight, 0.1, cfg.tie_threshold)
     np.testing.assert_array_equal(mine, old.label(a, b, np.random.default_rng(7)))
 
 
 def test_the_baseline_heuristic_is_unchanged(smoke_params) -> None:
-    assert oracle_for(LUNAR, smoke_params, baseline=True) == SyntheticOracle(LUNAR, 0.0, 0.0, 0.0)
+    baseline = oracle_for(LUNAR, smoke_params, baseline=True)
+    assert baseline == Teacher.oracle(LUNAR, 0.0, 0.0, 0.0, name="baseline heuristic")
     with pytest.raises(ValueError, match="needs the rollouts"):
         oracle_for(LUNAR, smoke_params, baseline=False)
 
@@ -210,8 +210,8 @@ def test_teachers_from_params_scale_their_thresholds_by_the_margin(smoke_params)
     assert ts["oracle"].skip_threshold == -math.inf and ts["myopic"].gamma == 0.9
     assert ts["stochastic"].beta == 1.0 and ts["mistake"].mistake == 0.1
     assert teacher_from(LUNAR, smoke_params, "myopic", margin) == ts["myopic"]
-    assert heuristic_for(LUNAR, smoke_params) == SyntheticOracle(
-        LUNAR, cfg.preference_weight, 0.0, cfg.tie_threshold
+    assert heuristic_for(LUNAR, smoke_params) == Teacher.oracle(
+        LUNAR, cfg.preference_weight, 0.0, cfg.tie_threshold, name="heuristic"
     )
 
 

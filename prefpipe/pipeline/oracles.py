@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from prefpipe.config import Params, TeacherConfig
 from prefpipe.data import Rollouts
-from prefpipe.oracle import PreferenceSource, SyntheticOracle
+from prefpipe.oracle import PreferenceSource
 from prefpipe.tasks import Task
 from prefpipe.teachers import Teacher, return_margin
 
@@ -32,16 +32,11 @@ def teachers_for(task: Task, params: Params, rollouts: Rollouts) -> dict[str, Te
     return {name: teacher_from(task, params, name, margin) for name in params.label.teachers}
 
 
-def heuristic_for(task: Task, params: Params) -> SyntheticOracle:
+def heuristic_for(task: Task, params: Params) -> Teacher:
     """The error-free R_H oracle (with the task's ties) that teachers and people are compared
     with."""
     cfg = params.task_config(task.name)
-    return SyntheticOracle(
-        task,
-        preference_weight=cfg.preference_weight,
-        error_rate=0.0,
-        tie_threshold=cfg.tie_threshold,
-    )
+    return Teacher.oracle(task, cfg.preference_weight, 0.0, cfg.tie_threshold, name="heuristic")
 
 
 def oracle_for(
@@ -51,7 +46,7 @@ def oracle_for(
     ``label.teacher``, its thresholds scaled by the return margin of ``rollouts`` (required
     then)."""
     if baseline:
-        return SyntheticOracle(task, preference_weight=0.0, error_rate=0.0, tie_threshold=0.0)
+        return Teacher.oracle(task, 0.0, name="baseline heuristic")
     if rollouts is None:
         raise ValueError("oracle_for(baseline=False) needs the rollouts for the teacher's margin")
     cfg = params.task_config(task.name)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from prefpipe.data import Segments
-from prefpipe.oracle import SyntheticOracle
 from prefpipe.tasks import get_task
 from prefpipe.tasks.hopper import DT, HEIGHT_CAP, STAND_HEIGHT
+from prefpipe.teachers import Teacher
 
 HOPPER = get_task("hopper")
 
@@ -63,7 +63,7 @@ def test_the_oracle_prefers_the_higher_jump_between_equal_env_returns() -> None:
         )
         for i in (0, 1)
     )
-    labels = SyntheticOracle(HOPPER, 1.0, error_rate=0.0, tie_threshold=0.1).label(a, b, rng)
+    labels = Teacher.oracle(HOPPER, 1.0, error_rate=0.0, tie_threshold=0.1).label(a, b, rng)
     np.testing.assert_array_equal(labels[:, 0] == 1.0, high)
 
 
