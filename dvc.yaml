@@ -44,7 +44,9 @@ stages:
       - stages/train_baseline.py
     params:
       - baseline
-      - queries
+      - queries.end_fraction  # the online and refit queries' draw (not n_queries, rounds, seed)
+      - queries.pairing
+      - queries.episode_uniform
       - reward_model
       - task.${item.task}.ppo
       - task.${item.task}.baseline_reward
@@ -93,6 +95,7 @@ stages:
       - prefpipe/reward_model.py
       - prefpipe/shapes.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/training.py
       - prefpipe/validation.py
       - prefpipe/wrappers.py
@@ -374,7 +377,9 @@ stages:
       - data/labels/${item.task}-${item.seed}
     params:
       - reward_model
-      - queries
+      - queries.end_fraction  # the online and refit queries' draw (not n_queries, rounds, seed)
+      - queries.pairing
+      - queries.episode_uniform
       - audit
       - task.${item.task}.ppo
       - task.${item.task}.segment_length
@@ -443,7 +448,9 @@ stages:
     params:
       - sweep
       - label
-      - queries
+      - queries.end_fraction  # the online and refit queries' draw (not n_queries, rounds, seed)
+      - queries.pairing
+      - queries.episode_uniform
       - reward_model
       - task.${item.task}.ppo
       - task.${item.task}.label_source
@@ -505,6 +512,7 @@ stages:
       - prefpipe/reward_model.py
       - prefpipe/shapes.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/training.py
       - prefpipe/validation.py
       - prefpipe/wrappers.py
@@ -568,6 +576,7 @@ stages:
       - prefpipe/reward_model.py
       - prefpipe/shapes.py
       - prefpipe/tasks
+      - prefpipe/teachers.py
       - prefpipe/training.py
       - prefpipe/validation.py
       - prefpipe/wrappers.py
@@ -634,7 +643,9 @@ stages:
     params:
       - scratch
       - reward_model
-      - queries
+      - queries.end_fraction  # the online and refit queries' draw (not n_queries, rounds, seed)
+      - queries.pairing
+      - queries.episode_uniform
       - label
       - task.${item.task}.ppo
       - task.${item.task}.baseline_steps
@@ -660,8 +671,7 @@ stages:
       python -m stages.cli report --params params.yaml --out reports/index.html
       --metrics reports/metrics/report.json --checks reports/metrics/checks.json
       --summary-pattern "reports/metrics/summary/{task}.json"
-      --queries reports/metrics/queries.json --queries-level 0.9 --queries-keep 0.8
-      --queries-window 20
+      --queries reports/metrics/queries.json
       --metrics-pattern "reports/metrics/{stage}/{item}.json"
       --curve-pattern "reports/plots/{stage}/{item}.tsv"
       --filmstrip-pattern "reports/media/{stage}/{item}.png"
@@ -704,6 +714,7 @@ stages:
       - seeds
       - task
       - human.seed
+      - report
     outs:
       - reports/index.html:
           cache: false

@@ -87,6 +87,7 @@ reward_model:
   noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
   beta_refit_queries: 600   # fit_reward: refit R^_beta on this many queries of the rollouts
   seed: 0
+  bfloat16: false           # true: PPO's relabelling in bfloat16 (faster with AMX; other numbers)
 # 60 episodes of pi_beta as it is, 60 with action noise 1.0 (they also crash and fall), so the
 # queries show every kind of ending (measured on LunarLander: issue 9's runs, README).
 rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0, 1.0]}
@@ -124,4 +125,10 @@ human:
     too different to compare.
   seed: 0                    # the run seed whose queries people label (one of seeds)
 evaluate: {episodes: 50, seed: 10000, deterministic: true}   # every episode is recorded (Rerun)
-audit: {episodes: 5, seed: 20000}   # held-out episodes per policy for the learned-reward audit
+# Held-out episodes per policy for the learned-reward audit, and segment pairs of them on which
+# R^_H is compared with the error-free oracle (on all pairs, and on those the preference decides).
+audit: {episodes: 5, seed: 20000, pairs: 1000}
+# The report's queries-to-L table: L = this share of the Omega_H = 1 policy's metric gain over
+# pi_beta, reached while keeping queries_keep of pi_beta's env return, on rolling means of
+# queries_window episodes of the sweep's training curves.
+report: {queries_level: 0.9, queries_keep: 0.8, queries_window: 20}

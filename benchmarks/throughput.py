@@ -3,7 +3,8 @@
 Same task settings (params.yaml's), same process, one torch thread, runs alternating so that
 machine noise hits every variant alike. Variants: ``plain`` (SB3 PPO, env reward, VecNormalize
 if the task uses it), ``learned`` (RelabelingPPO with the reward ensemble, float32) and, with
-``--bfloat16``, ``learned-bf16`` (the ensemble's forward pass under bfloat16 autocast). Prints
+``--bfloat16``, ``learned-bf16`` (the ensemble's forward pass under bfloat16 autocast: what
+``reward_model.bfloat16: true`` runs). Prints
 each run and each variant's median ratio to ``plain`` (target >= 0.95).
 
     python benchmarks/throughput.py [--task lunar|hopper] [--bfloat16] [--steps 65536]
@@ -28,16 +29,6 @@ from prefpipe.training import make_ppo, make_venv, seed_envs, set_single_thread
 from prefpipe.wrappers import LearnedReward
 
 
-class _Bf16Ensemble:
-    """The ensemble with ``predict``'s bfloat16 opt-in switched on (what LearnedReward calls)."""
-
-    def __init__(self, model: RewardEnsemble):
-        self.model, self.input_dim = model, model.input_dim
-
-    def predict(self, x: np.ndarray) -> np.ndarray:
-        return self.model.predict(x, bfloat16=True)
-
-
 def _plain(task: Task, cfg: TaskConfig, steps: int) -> float:
     venv: VecEnv = make_vec_env(lambda: task.make_env(cfg.env_kwargs), n_envs=cfg.ppo.n_envs)
     if cfg.ppo.normalize_obs:
@@ -53,7 +44,7 @@ def _learned(task: Task, cfg: TaskConfig, steps: int, ens: RewardEnsemble, bf16:
     venv, rec = make_venv(task, cfg)
     model = make_ppo(venv, cfg.ppo, seed=0)
     seed_envs(venv, 0)
-    model.reward_fn = LearnedReward(_Bf16Ensemble(ens) if bf16 else ens)  # type: ignore[arg-type]
+    model.reward_fn = LearnedReward(ens, bfloat16=bf16)
     model.recorder = rec
     t0 = time.perf_counter()
     model.learn(steps)

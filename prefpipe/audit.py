@@ -6,17 +6,25 @@ Two figures per learned reward (R^_beta or R^_H), from episodes of several polic
   absorbing value pays for ending early, so a crash that scores above living on is a warning;
 - its rank agreement (Kendall tau) with the true reward it stands for, per policy and pooled,
   over whole episodes in the same fixed-horizon view (so ending early counts as it does in PPO).
+
+And for R^_H, whether it learned the preference at all (:func:`preference_agreement`): on fresh
+segment pairs of the held-out episodes, how often it orders them as the error-free oracle on R_H
+does, overall and on the pairs the preference decides (R_beta alone would answer the other way).
+Chance is 0.5 there; a reward near it follows R_beta and will not move the policy towards R_p.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 from scipy.stats import kendalltau
 
-from prefpipe.data import Episode
+from prefpipe.data import Episode, Rollouts, Segments
+from prefpipe.pairs import Pairing, make_queries, query_segments
 from prefpipe.tasks import Task
+from prefpipe.teachers import Teacher
 from prefpipe.wrappers import RewardFn
 
 ENDINGS = ("success", "crash", "collision")
@@ -90,3 +98,43 @@ def _tau(a: Sequence[float], b: Sequence[float]) -> float | None:
         return None
     tau = kendalltau(a, b).statistic
     return None if not np.isfinite(tau) else float(tau)
+
+
+def preference_agreement(
+    returns: Callable[[Segments], np.ndarray],
+    heuristic: Teacher,
+    rollouts: Rollouts,
+    k: int,
+    n_pairs: int,
+    rng: np.random.Generator,
+    end_fraction: float = 0.0,
+    pairing: Pairing = "uniform",
+    episode_uniform: bool = False,
+) -> dict[str, float | int | None]:
+    """R^_H's agreement with the error-free oracle on ``n_pairs`` fresh pairs of ``rollouts``.
+
+    Args:
+        returns: the learned reward summed over each segment, ``[Q]`` (absorbing steps
+            included, as the Bradley-Terry fit sums them).
+        heuristic: the error-free oracle on R_H (its ties count as no answer); R_beta's answer
+            is the same oracle with preference weight 0.
+        k, end_fraction, pairing, episode_uniform: how the pairs are drawn (as the queries are).
+
+    Returns:
+        ``pair_accuracy`` over the ``pairs`` strict oracle answers, and ``preference_accuracy``
+        over the ``preference_pairs`` among them that R_beta alone answers otherwise (None when
+        there are none).
+    """
+    queries = make_queries(rollouts, k, n_pairs, 1, rng, 0, end_fraction, pairing, episode_uniform)
+    a, b = query_segments(rollouts, queries, k)
+    clean = heuristic.label(a, b, rng)
+    beta_only = replace(heuristic, preference_weight=0.0).label(a, b, rng)
+    strict = clean[:, 0] != 0.5
+    decided = strict & (beta_only != clean).any(axis=1)
+    agree = (returns(a) - returns(b) > 0) == (clean[:, 0] > clean[:, 1])
+    return {
+        "pair_accuracy": float(agree[strict].mean()) if strict.any() else None,
+        "pairs": int(strict.sum()),
+        "preference_accuracy": float(agree[decided].mean()) if decided.any() else None,
+        "preference_pairs": int(decided.sum()),
+    }

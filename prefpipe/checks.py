@@ -107,7 +107,14 @@ THRESHOLDS: dict[str, TaskThresholds] = {
     "hopper": TaskThresholds(
         effect_rel=0.098,
         kept=(Bound("crash_mean", "max_vs_base", 0.10), Bound("env_return_mean", "min_ratio", 0.8)),
-        competent=(Bound("env_return_mean", "min", 1000.0), Bound("crash_mean", "max", 0.10)),
+        # Issue 9's bar (return >= 1,000, falls <= 10%) and ours: >= 2 m forward. Standing
+        # still to the time limit earns the 1,000 from the healthy reward alone (measured: a
+        # pi_beta on R^_beta passed the issue's bar by standing, 0.35 m in 1,000 steps).
+        competent=(
+            Bound("env_return_mean", "min", 1000.0),
+            Bound("crash_mean", "max", 0.10),
+            Bound("distance_mean", "min", 2.0),
+        ),
         baseline_reward="estimated",  # issue 9: "Hopper on R^_beta"
     ),
     "social_nav": TaskThresholds(

@@ -159,6 +159,11 @@ class RewardModelConfig(Section):
     beta_refit_queries: Annotated[int, GE0]
     """fit_reward refits R^_beta on this many error-free queries of the rollouts (0: none)."""
     seed: int
+    bfloat16: bool
+    """Relabel PPO's rollouts (train_baseline on R^_beta, sweep, scratch) with the ensemble's
+    matmuls in bfloat16: about 3x faster on CPUs with bfloat16 units (AMX, AVX512-BF16),
+    slower on others; rewards move by up to about 1e-3, so results are not bit-identical with
+    float32's. Fits, the audit and evaluation stay float32."""
 
 
 class RolloutsConfig(Section):
@@ -292,9 +297,25 @@ class AuditConfig(Section):
     """Episodes per policy."""
     seed: int
     """Episode i of run seed s resets with ``seed + 1000 * s + i`` (apart from evaluate's)."""
+    pairs: Annotated[int, GE0]
+    """Fresh segment pairs of those episodes on which R^_H is compared with the error-free
+    oracle (drawn as ``queries`` draws them); 0: none."""
 
 
 _UNIT = rule(lambda v: 0 <= v <= 1, "must be in [0, 1]")
+
+
+class ReportConfig(Section):
+    """The report's queries-to-L table (issue 10): L, the level a sweep curve must reach."""
+
+    queries_level: Annotated[Float, UNIT_OC]
+    """L: this share of the Omega_H = 1 policy's metric gain over pi_beta."""
+    queries_keep: Annotated[Float, _UNIT]
+    """At L, the curve must also keep this share of pi_beta's env return."""
+    queries_window: Annotated[int, GE1]
+    """Episodes of the rolling means on the training curves."""
+
+
 OmegaPart = Annotated[float, BeforeValidator(omega_part), _UNIT]
 
 
@@ -336,6 +357,7 @@ class Params(Section):
     human: HumanConfig
     evaluate: EvaluateConfig
     audit: AuditConfig
+    report: ReportConfig
 
     @model_validator(mode="after")
     def _consistent(self) -> Self:

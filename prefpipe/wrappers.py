@@ -59,16 +59,19 @@ class LearnedReward:
 
     model: RewardEnsemble
     pessimism: float = 0.0
+    bfloat16: bool = False
+    """The ensemble's matmuls in bfloat16 (``reward_model.bfloat16``; not for the pessimistic
+    absorbing reward, which needs the members)."""
 
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
-        return self.model.predict(reward_inputs(obs, act, 0.0))
+        return self.model.predict(reward_inputs(obs, act, 0.0), bfloat16=self.bfloat16)
 
     def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
         act_dim = self.model.input_dim - terminal_obs.shape[1] - 1
         act = np.zeros((len(terminal_obs), act_dim), dtype=np.float32)
         x = reward_inputs(terminal_obs, act, 1.0)
         if not self.pessimism:
-            return self.model.predict(x)
+            return self.model.predict(x, bfloat16=self.bfloat16)
         m = self.model.predict_members(x)
         return (m.mean(axis=0) - self.pessimism * m.std(axis=0)).astype(np.float32)
 

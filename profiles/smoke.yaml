@@ -45,4 +45,4 @@ sweep:
   critic_warmup_steps: 256
   pessimism: 1.0
 evaluate: {episodes: 2}
-audit: {episodes: 1}
+audit: {episodes: 1, pairs: 100}

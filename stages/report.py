@@ -45,21 +45,6 @@ def main(
     queries: Annotated[
         Path, typer.Option(help="the queries-to-level table, per task and variant (JSON)")
     ],
-    queries_level: Annotated[
-        float,
-        typer.Option(
-            min=0.0,
-            max=1.0,
-            help="L: this share of the Omega_H = 1 policy's metric gain over pi_beta",
-        ),
-    ] = 0.9,
-    queries_keep: Annotated[
-        float,
-        typer.Option(min=0.0, max=1.0, help="at L, keep this share of pi_beta's env return"),
-    ] = 0.8,
-    queries_window: Annotated[
-        int, typer.Option(min=1, help="episodes of the rolling means on the curves")
-    ] = 20,
     queries_variant: Annotated[
         list[str] | None,
         typer.Option(
@@ -80,8 +65,6 @@ def main(
             )
         p = load(params)
         paths = ReportPaths(metrics_pattern, curve_pattern, filmstrip_pattern, clip_pattern)
-        if queries_level == 0:
-            raise typer.BadParameter("0: must be above 0", param_hint="--queries-level")
         variants: dict[str, str] = {}
         for v in queries_variant or []:
             name, sep, pattern = v.partition("=")
@@ -91,7 +74,8 @@ def main(
                     param_hint="--queries-variant",
                 )
             variants[name] = pattern
-        spec = QueriesSpec(queries_level, queries_keep, queries_window, variants)
+        r = p.report
+        spec = QueriesSpec(r.queries_level, r.queries_keep, r.queries_window, variants)
         run_stage(
             "report",
             metrics,

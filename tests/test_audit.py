@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from prefpipe.audit import audit_reward, ending, fixed_horizon_return
-from prefpipe.data import Episode
+from prefpipe.audit import audit_reward, ending, fixed_horizon_return, preference_agreement
+from prefpipe.data import Episode, Rollouts
 from prefpipe.tasks import get_task
+from prefpipe.teachers import Teacher
 
 
 class ObsReward:
@@ -65,3 +66,47 @@ def test_absorbing_value_per_ending_and_rank_agreement() -> None:
     good = audit_reward(lunar, ObsReward(), lambda ep: fixed_horizon_return(ObsReward(), ep, 20),
                         episodes, horizon=20)  # fmt: skip
     assert good["kendall_all"] == pytest.approx(1.0)
+
+
+LUNAR_FEATURES = get_task("lunar").feature_names
+
+
+def _lunar_rollouts(rng: np.random.Generator, n_eps: int = 12, n: int = 60) -> Rollouts:
+    """Random LunarLander-like episodes: x on either side of the pad, descending, random env
+    rewards of about R_p's size, so R_p decides a good share of the pairs."""
+    eps = []
+    for _ in range(n_eps):
+        feats = np.zeros((n, 6), np.float32)
+        feats[:, 0] = rng.choice([-0.5, 0.5])  # the whole episode left or right of the pad
+        feats[:, 3] = -rng.uniform(0.0, 0.3, n)  # descending
+        eps.append(
+            Episode(
+                obs=rng.normal(size=(n, 8)).astype(np.float32),
+                act=np.zeros((n, 2), np.float32),
+                env_reward=rng.normal(0, 0.3, n).astype(np.float32),
+                features=feats,
+                terminated=False,
+            )
+        )
+    return Rollouts.from_episodes(eps, LUNAR_FEATURES)
+
+
+def test_preference_agreement_tells_a_reward_that_learned_r_p_from_one_that_did_not() -> None:
+    lunar = get_task("lunar")
+    rollouts = _lunar_rollouts(np.random.default_rng(0))
+    oracle = Teacher.oracle(lunar, 2.0)
+    beta_only = Teacher.oracle(lunar, 0.0)
+
+    def agreement(returns):
+        return preference_agreement(
+            returns, oracle, rollouts, 20, 400, np.random.default_rng(1), pairing="same_time"
+        )
+
+    good = agreement(oracle.returns)  # R^_H = R_H exactly
+    assert good["pair_accuracy"] == 1.0 and good["preference_accuracy"] == 1.0
+    assert good["preference_pairs"] > 40  # R_p decides a fair share of these pairs
+    blind = agreement(beta_only.returns)  # R^_H = R_beta: it never learned the preference
+    assert blind["preference_accuracy"] == 0.0
+    assert blind["pairs"] == good["pairs"] and blind["pair_accuracy"] < 1.0
+    pairs = good["pairs"]
+    assert blind["pair_accuracy"] == pytest.approx(1 - good["preference_pairs"] / pairs)

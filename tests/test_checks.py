@@ -230,15 +230,23 @@ def test_competent_lunar_on_the_env_reward_is_undecided() -> None:
 
 
 def test_competent_hopper_is_about_pi_beta_on_the_learned_reward() -> None:
-    hop = [ev(1.2, env_return_mean=1500.0, crash_mean=0.05)] * 3
+    hop = [ev(1.2, env_return_mean=1500.0, crash_mean=0.05, distance_mean=6.0)] * 3
     env = [{"reward": "env", "reward_model": {"queries": 600}} for _ in SEEDS]
     c = run_check("competent_baseline", lunar(baseline=hop, task="hopper", train=env))
     assert c["pass"] is None and "estimated" in c["why"]
     c = run_check("competent_baseline", lunar(baseline=hop, task="hopper"))
     assert c["pass"] is True
-    falls = [ev(1.2, env_return_mean=1500.0, crash_mean=0.5)] * 3
+    falls = [ev(1.2, env_return_mean=1500.0, crash_mean=0.5, distance_mean=6.0)] * 3
     c = run_check("competent_baseline", lunar(baseline=falls, task="hopper"))
     assert c["pass"] is False and c["failures"] == ["crash_mean 0.5"]
+
+
+def test_competent_hopper_must_move_forward_not_stand() -> None:
+    # run 8's pi_beta on R^_beta: 1,000 steps standing, return 1,041, no falls, 0.35 m
+    stand = [ev(1.2, env_return_mean=1041.0, crash_mean=0.0, distance_mean=0.35)] * 3
+    c = run_check("competent_baseline", lunar(baseline=stand, task="hopper"))
+    assert c["pass"] is False and c["failures"] == ["distance_mean 0.35"]
+    assert "distance_mean >= 2" in c["rule"]
 
 
 def test_competent_social_nav_needs_only_success() -> None:

@@ -316,9 +316,12 @@ def test_queries_to_level_table_json_and_figures(tree: Path) -> None:
         "report", "--params", "params.yaml", "--out", "reports/index.html",
         "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",
         "--summary-pattern", "reports/metrics/summary/{task}.json",
-        "--queries", "reports/metrics/queries.json", "--queries-window", "1",
+        "--queries", "reports/metrics/queries.json",
         "--queries-variant", "other run=reports/plots/other/{item}.tsv",
     ]  # fmt: skip
+    cfg = yaml.safe_load(Path("params.yaml").read_text())
+    cfg["report"]["queries_window"] = 1
+    Path("params.yaml").write_text(yaml.safe_dump(cfg))
     other = "step\tenv_return\tmetric\tqueries\n1\t220\t86\t150\n"
     Path("reports/plots/other").mkdir(parents=True)
     Path("reports/plots/other/lunar-1.0-0.tsv").write_text(other)  # seed 0 only
@@ -342,7 +345,7 @@ def test_queries_to_level_table_json_and_figures(tree: Path) -> None:
 
 
 def test_bad_queries_options_are_one_error(tree: Path) -> None:
-    bad = (("--queries-level", "0"), ("--queries-window", "0"), ("--queries-variant", "x=a.tsv"))
+    bad = (("--queries-variant", "x=a.tsv"), ("--queries-variant", "no-equals-sign"))
     for opt, value in bad:
         argv = [
             "report", "--params", "params.yaml", "--out", "reports/index.html",
@@ -353,3 +356,23 @@ def test_bad_queries_options_are_one_error(tree: Path) -> None:
         res = CliRunner().invoke(build(argv), argv)
         assert res.exit_code != 0 and opt in res.output, res.output
         assert not (tree / "reports/index.html").exists()
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("queries_level", 0), ("queries_keep", 1.5), ("queries_window", 0)]
+)
+def test_bad_queries_params_are_one_error_naming_the_key(
+    tree: Path, key: str, value: float
+) -> None:
+    cfg = yaml.safe_load(Path("params.yaml").read_text())
+    cfg["report"][key] = value
+    Path("params.yaml").write_text(yaml.safe_dump(cfg))
+    argv = [
+        "report", "--params", "params.yaml", "--out", "reports/index.html",
+        "--metrics", "reports/metrics/report.json", "--checks", "reports/metrics/checks.json",
+        "--summary-pattern", "reports/metrics/summary/{task}.json",
+        "--queries", "reports/metrics/queries.json",
+    ]  # fmt: skip
+    res = CliRunner().invoke(build(argv), argv)
+    assert res.exit_code != 0 and f"report.{key}" in res.output, res.output
+    assert not (tree / "reports/index.html").exists()

@@ -54,6 +54,18 @@ def test_learned_reward_flags_absorbing_inputs() -> None:
     np.testing.assert_allclose(fn.absorbing(obs), absorbing.numpy(), atol=1e-6)
 
 
+def test_bfloat16_relabelling_is_close_to_float32_but_not_the_same() -> None:
+    m = RewardEnsemble(8 + 2 + 1, (256, 256, 256), 3)
+    rng = np.random.default_rng(0)
+    obs, act = rng.normal(size=(4096, 8)).astype(np.float32), rng.normal(size=(4096, 2))
+    f32, bf16 = LearnedReward(m), LearnedReward(m, bfloat16=True)
+    r32, r16 = f32(obs, act.astype(np.float32), np.zeros(4096)), bf16(obs, act, np.zeros(4096))
+    assert r16.dtype == np.float32 and r16.shape == r32.shape
+    assert np.abs(r16 - r32).max() < 2e-2 and np.corrcoef(r16, r32)[0, 1] > 0.999
+    assert not np.array_equal(r16, r32)  # it does run in bfloat16
+    assert np.abs(bf16.absorbing(obs) - f32.absorbing(obs)).max() < 2e-2
+
+
 def test_absorbing_tail_counts_discounted_steps_to_the_time_limit() -> None:
     assert absorbing_tail(1.0, np.array([3]))[0] == 3
     assert absorbing_tail(0.5, np.array([2]))[0] == pytest.approx(0.5 + 0.25)

@@ -69,7 +69,8 @@ def train_from_scratch(
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
     model = make_ppo(venv, cfg.ppo, seed)
     seed_envs(venv, seed)
-    model.reward_fn, model.recorder = (LearnedReward(reward) if learned else None), rec
+    relabel = LearnedReward(reward, bfloat16=params.reward_model.bfloat16) if learned else None
+    model.reward_fn, model.recorder = relabel, rec
     # Label segments of the initial (random) policy's episodes first; with ``learned`` fit the
     # model on them before the first PPO update, then alternate PPO and refits.
     collect_episodes(model, venv, rec, min_steps=schedule.initial_queries * cfg.segment_length)

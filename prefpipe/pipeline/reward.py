@@ -8,15 +8,15 @@ from typing import Any
 import numpy as np
 import torch
 
-from prefpipe.audit import audit_reward
+from prefpipe.audit import audit_reward, preference_agreement
 from prefpipe.config import Params
-from prefpipe.data import Rollouts
+from prefpipe.data import Rollouts, Segments
 from prefpipe.pairs import query_segments
 from prefpipe.pipeline.models import REWARD_BETA_FILE, horizon, load_reward, new_model
-from prefpipe.pipeline.oracles import oracle_for
+from prefpipe.pipeline.oracles import heuristic_for, oracle_for
 from prefpipe.pipeline.queries import load_labelled
 from prefpipe.pipeline.rollouts import run_policy
-from prefpipe.reward_model import RewardEnsemble, fit_reward_model
+from prefpipe.reward_model import RewardEnsemble, fit_reward_model, segment_returns
 from prefpipe.tasks import get_task
 from prefpipe.training import PreferenceLearner
 from prefpipe.wrappers import LearnedReward, RewardFn, episode_returns
@@ -56,7 +56,7 @@ def fit_human_reward(
     )
     r_beta, beta_fit = refit_baseline_reward(params, task_name, seed, rollouts, baseline_dir)
     audit = audit_rewards(
-        params, task_name, seed, baseline_dir, LearnedReward(model), LearnedReward(r_beta)
+        params, task_name, seed, baseline_dir, LearnedReward(model), LearnedReward(r_beta), model
     )
     model.save(out_path, meta={"task": task_name, "kind": "human", "queries": len(labels)})
     r_beta.save(out_beta_path, meta={"task": task_name, "kind": "beta", **beta_fit})
@@ -104,10 +104,13 @@ def audit_rewards(
     baseline_dir: Path,
     r_human: RewardFn,
     r_beta: RewardFn,
+    human_model: RewardEnsemble | None = None,
 ) -> dict[str, Any]:
     """The audit (:mod:`prefpipe.audit`) of R^_H against the oracle's R_H and of R^_beta
     against the env reward, on held-out episodes of a random policy, pi_beta and pi_beta with
-    sampled actions (which ends in crashes and falls more often)."""
+    sampled actions (which ends in crashes and falls more often); with ``human_model`` (R^_H's
+    ensemble) also its agreement with the error-free oracle on ``audit.pairs`` segment pairs of
+    those episodes, drawn as the queries are."""
     task = get_task(task_name)
     cfg = params.task_config(task_name)
     a = params.audit
@@ -134,6 +137,27 @@ def audit_rewards(
         episodes,
         limit,
     )
+    if human_model is not None and a.pairs:
+        held_out = Rollouts.from_episodes(
+            [ep for eps in episodes.values() for ep in eps], task.feature_names
+        )
+        q = params.queries
+
+        def returns(seg: Segments) -> np.ndarray:
+            with torch.no_grad():
+                return segment_returns(human_model, seg).numpy()
+
+        human |= preference_agreement(
+            returns,
+            heuristic_for(task, params),
+            held_out,
+            cfg.segment_length,
+            a.pairs,
+            np.random.default_rng([start, 2]),
+            q.end_fraction,
+            q.pairing,
+            q.episode_uniform,
+        )
     return {
         **{f"audit_human_{k}": v for k, v in human.items()},
         **{f"audit_beta_{k}": v for k, v in beta.items()},

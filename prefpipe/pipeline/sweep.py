@@ -60,8 +60,9 @@ def train_sweep_policy(
     sw = params.sweep
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
     r_human = load_reward(reward_human, params, item.task)
-    beta_fn: RewardFn = learned_reward_fn(params, item.task, reward_beta, sw.pessimism)
-    human_fn: RewardFn = LearnedReward(r_human, sw.pessimism)
+    bf16 = params.reward_model.bfloat16
+    beta_fn: RewardFn = learned_reward_fn(params, item.task, reward_beta, sw.pessimism, bf16)
+    human_fn: RewardFn = LearnedReward(r_human, sw.pessimism, bf16)
     if sw.standardize:  # each on its own data (pi_beta's rollouts), before Omega weighs them
         beta_fn = Standardized.fitted(beta_fn, rollouts.obs, rollouts.act)
         human_fn = Standardized.fitted(human_fn, rollouts.obs, rollouts.act)
