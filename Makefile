@@ -6,6 +6,7 @@ VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 export PATH := $(BIN):$(PATH)
 PROFILE ?=
+JOBS ?= 2
 # The one torch pin lives in pyproject.toml; it is installed first, alone, from the CPU build.
 TORCH := $(shell sed -n 's/^ *"\(torch==[0-9.]*\)".*/\1/p' pyproject.toml)
 
@@ -20,7 +21,8 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/pip install --quiet -e ".[dev]"
 	touch $@
 
-# `make repro` runs params.yaml (the default profile) in the workspace. `make repro PROFILE=paper`
+# `make repro` runs params.yaml (the default profile) in the workspace, JOBS matrix items at a time
+# (prefpipe repro: DVC still decides what is stale and records dvc.lock). `make repro PROFILE=paper`
 # runs profiles/paper.yaml (an overlay on params.yaml) as the DVC experiment "paper" in a temporary
 # workspace: no tracked file changes; `dvc exp show` compares the profiles' params and metrics.
 repro: venv
@@ -29,7 +31,7 @@ repro: venv
 	@$(MAKE) --no-print-directory dvc-plots || \
 	  echo "warning: no npm: dvc plots show will say Vega is missing (make dvc-plots)"
 ifeq ($(PROFILE),)
-	dvc repro
+	prefpipe repro --jobs $(JOBS)
 	@echo "Report: reports/index.html"
 else
 	python -m prefpipe.profiles $(PROFILE)
