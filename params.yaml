@@ -16,7 +16,10 @@ task:
     segment_length: 50       # steps per segment (1 s at the env's 50 fps)
     clip_fps: 20             # clips of 2.5 s for a human (slowed down)
     clip_every: 1            # every step is a frame
-    preference_weight: 2.0   # R_H = R_beta + 2.0 * R_p
+    # R_H = R_beta + 4.0 * R_p. Weight 2 let R_p decide 6-10% of the strict labels and R^_H
+    # ordered the pairs R_p decides no better than chance (audit: 0.30 at seed 0); weight 4 gave
+    # 0.90-0.92 at seeds 0, 1, 3 (docs/experiments/reward-audit-2026-12-16.md).
+    preference_weight: 4.0
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
     noise_hold: 1            # rollouts' action noise: a fresh draw every step
     env_kwargs: {}
