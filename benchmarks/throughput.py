@@ -5,7 +5,8 @@ machine noise hits every variant alike. Variants: ``plain`` (SB3 PPO, env reward
 if the task uses it), ``learned`` (RelabelingPPO with the reward ensemble, float32) and, with
 ``--bfloat16``, ``learned-bf16`` (the ensemble's forward pass under bfloat16 autocast: what
 ``reward_model.bfloat16: true`` runs). Prints
-each run and each variant's median ratio to ``plain`` (target >= 0.95).
+each run and each variant's ratio to ``plain`` (target >= 0.95), of the medians and of the
+best runs (noise from other work on the machine only ever slows a run down).
 
     python benchmarks/throughput.py [--task lunar|hopper] [--bfloat16] [--steps 65536]
         [--repeats 2] [--params params.yaml]
@@ -80,10 +81,13 @@ def main() -> None:
         for name, run in variants.items():
             runs[name].append(run())
         print(f"repeat {i}: " + "   ".join(f"{n} {r[-1]:7.0f} steps/s" for n, r in runs.items()))
-    base = float(np.median(runs["plain"]))
+    base, best = float(np.median(runs["plain"])), float(np.max(runs["plain"]))
     for name, r in runs.items():
-        ratio = float(np.median(r)) / base
-        print(f"{name:>13}: {np.median(r):7.0f} steps/s  ratio to plain {ratio:.3f}  (>= 0.95)")
+        ratio, best_ratio = float(np.median(r)) / base, float(np.max(r)) / best
+        print(
+            f"{name:>13}: {np.median(r):7.0f} steps/s  ratio to plain {ratio:.3f} (median), "
+            f"{best_ratio:.3f} (best of {len(r)}, as timeit: machine noise only slows)  (>= 0.95)"
+        )
 
 
 if __name__ == "__main__":
