@@ -36,7 +36,7 @@ task:
     segment_length: 50
     clip_fps: 20
     clip_every: 1
-    preference_weight: 2.0
+    preference_weight: 4.0
     tie_threshold: 0.5
     noise_hold: 1
     env_kwargs: {}
@@ -133,6 +133,7 @@ reward_model:
   noise_prob: 0.1
   beta_refit_queries: 600
   seed: 0
+  bfloat16: false
 rollouts:
   episodes: 60
   seed: 1000
@@ -214,3 +215,8 @@ evaluate:
 audit:
   episodes: 5
   seed: 20000
+  pairs: 1000
+report:
+  queries_level: 0.9
+  queries_keep: 0.8
+  queries_window: 20
