@@ -167,7 +167,9 @@ def test_every_float_must_be_finite(path: tuple, bad: float) -> None:
 
 def test_nan_written_in_yaml_is_refused(tmp_path: Path) -> None:
     # lunar's is the first task's weight in params.yaml
-    text = re.sub(r"preference_weight: [0-9.]+", "preference_weight: .nan", BASE.read_text(), count=1)
+    text = re.sub(
+        r"preference_weight: [0-9.]+", "preference_weight: .nan", BASE.read_text(), count=1
+    )
     (tmp_path / "params.yaml").write_text(text)
     with pytest.raises(ParamsError, match=r"task.lunar.preference_weight = nan: must be a finite"):
         load_params(tmp_path / "params.yaml")
