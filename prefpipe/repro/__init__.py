@@ -1,15 +1,16 @@
-"""Run the pipeline's matrix items side by side, on local cores or a cluster, through DVC.
+"""Run the pipeline's stage items side by side, on local cores or a cluster, through DVC.
 
 DVC runs stages one at a time, but releases its repo lock while a stage's command runs, so
 several ``dvc --wait-for-lock repro --single-item <item>`` processes can share one workspace,
 each recording its own item in dvc.lock and the run-cache. This package only schedules:
 
-1. the stale matrix items and the stale stage items upstream of them (``dvc status`` decides:
-   :mod:`.plan`), each as its own ``dvc --wait-for-lock repro --single-item`` process on an
-   engine (:mod:`.engines`: local subprocesses, Ray, Slurm), an item starting once the items it
-   depends on have succeeded (:mod:`.schedule`; a task's ``sweep`` items after its
-   ``fit_reward``, an ``evaluate`` item after its ``sweep`` item; two tasks' baselines train
-   side by side);
+1. the stale matrix and foreach items and the stale stage items upstream of them
+   (``dvc status`` decides: :mod:`.plan`), each as its own
+   ``dvc --wait-for-lock repro --single-item`` process on an engine (:mod:`.engines`: local
+   subprocesses, Ray, Slurm), an item starting once the items it depends on have succeeded
+   (:mod:`.schedule`; a task's ``sweep`` items after its ``fit_reward``, an ``evaluate`` item
+   after its ``sweep`` item; two tasks' baselines train side by side, and the per-task query
+   clips render beside the sweeps);
 2. a plain ``dvc repro`` for the stages that aggregate them (the report; :mod:`.driver`).
 
 DVC still decides what is stale and records every result; nothing is run by hand and

@@ -1,4 +1,4 @@
-"""The whole ``prefpipe repro``: plan, matrix items on the engine, then plain ``dvc repro``."""
+"""The whole ``prefpipe repro``: plan, stage items on the engine, then plain ``dvc repro``."""
 
 from __future__ import annotations
 
@@ -33,10 +33,11 @@ def parallel_repro(
     workdir: str | None = None,
     worker: Worker | None = None,
 ) -> Outcome:
-    """The whole ``prefpipe repro``: matrix items and what they need on the engine, then the
-    rest with plain ``dvc repro``.
+    """The whole ``prefpipe repro``: matrix and foreach items and what they need on the engine,
+    then the rest (the report) with plain ``dvc repro``.
 
-    With ``force``, the selected matrix items run even if up to date (upstream stages do not).
+    With ``force``, the selected matrix and foreach items run even if up to date (upstream
+    stages do not).
     With ``isolated``, workers share no filesystem with this one (see the package docstring);
     ``git_url`` (default: the ``origin`` remote) is what they clone, ``workdir`` where, and
     ``worker`` how each is started.
@@ -76,14 +77,15 @@ def parallel_repro(
                 f"pushing to DVC remote '{iso.remote_name}' ({iso.remote_url}) failed: {detail}"
             ) from None
     where = f"{engine}, isolated clones of {iso.rev[:10]}" if iso else engine
-    n_matrix = sum(i in p.needs for i in p.items)
+    n_items = sum(i in p.needs for i in p.items)
     say(
-        f"{n_matrix} of {len(p.matrix_all)} matrix items and {len(p.items) - n_matrix} upstream "
+        f"{n_items} of {len(p.matrix_all)} matrix and foreach items and "
+        f"{len(p.items) - n_items} upstream "
         f"stage items to run, {jobs} at a time on {where}"
     )
 
     def cmd_for(item: str) -> list[str]:
-        forced = force and item in p.needs  # matrix items only; upstream stages never
+        forced = force and item in p.needs  # matrix and foreach items only; upstream never
         if iso is None or worker is None:
             return item_command(item, forced)
         return isolated_command(worker, item, p.needs[item], iso, forced)

@@ -21,9 +21,9 @@ class Plan:
     upstream: tuple[str, ...]
     """Stage items upstream of the matrix, brought up to date first with plain dvc repro."""
     items: dict[str, tuple[str, ...]]
-    """Stale matrix items, each with the matrix items it waits for."""
+    """Stale matrix and foreach items, each with the items it waits for."""
     matrix_all: tuple[str, ...]
-    """All matrix items (stale or not)."""
+    """All matrix and foreach items (stale or not)."""
     needs: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """Every stage item each stale item needs (upstream and matrix), for isolated workers."""
     sources: tuple[str, ...] = ()
@@ -36,15 +36,17 @@ def plan(
     """Reads the DVC graph and status.
 
     Args:
-        targets: restrict to these matrix items or stage names (all matrix items by default).
-        force: treat every selected matrix item as stale (upstream stages are never forced).
+        targets: restrict to these matrix or foreach items or stage names (all of them by
+            default).
+        force: treat every selected matrix or foreach item as stale (upstream stages are never
+            forced).
         with_upstream: schedule the stage items upstream of the matrix too (the baselines of
             several tasks then train side by side); ``upstream`` is then empty.
     """
     import networkx as nx
     from dvc.repo import Repo
 
-    matrix = _matrix_stage_names(root)
+    matrix = _item_stage_names(root)
     with Repo(str(root)) as repo:
         graph = repo.index.graph  # edges point from a stage to its dependencies
         names = {s: address(s, root) for s in graph.nodes}
@@ -99,9 +101,14 @@ def stale(root: Path, items: list[str]) -> set[str]:
     return {i for i in items if i in names}
 
 
-def _matrix_stage_names(root: Path) -> set[str]:
+def _item_stage_names(root: Path) -> set[str]:
+    """Stages whose items are scheduled one by one: ``matrix`` ones (task x seed, ...) and
+    ``foreach`` ones (the per-task clips, HIT files and Z-test, which would otherwise run one
+    after another in the closing ``dvc repro``: the clips of three tasks took 525 s so)."""
     spec = yaml.safe_load((root / "dvc.yaml").read_text())
-    return {name for name, st in (spec.get("stages") or {}).items() if "matrix" in st}
+    return {
+        name for name, st in (spec.get("stages") or {}).items() if "matrix" in st or "foreach" in st
+    }
 
 
 def address(stage: Any, root: Path) -> str:

@@ -61,12 +61,19 @@ def _smoke_params(repo: Path, tasks: list[str]) -> None:
 
 
 def _n_matrix(repo: Path) -> int:
-    """Matrix items: per task and seed train_baseline, sample_rollouts, make_queries, label,
-    fit_reward and evaluate_baseline; per task, Omega and seed sweep and evaluate; per task of
-    scratch.tasks and seed scratch."""
+    """Matrix and foreach items: per task and seed train_baseline, sample_rollouts,
+    make_queries, label, fit_reward and evaluate_baseline; per task, Omega and seed sweep and
+    evaluate; per task of scratch.tasks and seed scratch; per task render_queries, export_hits
+    and ztest."""
     p = yaml.safe_load((repo / "params.yaml").read_text())
     runs = len(p["tasks"]) * len(p["seeds"])
-    return 6 * runs + 2 * runs * len(p["omegas"]) + len(p["scratch"]["tasks"]) * len(p["seeds"])
+    per_task = 3 * len(p["tasks"])
+    return (
+        6 * runs
+        + 2 * runs * len(p["omegas"])
+        + len(p["scratch"]["tasks"]) * len(p["seeds"])
+        + per_task
+    )
 
 
 @pytest.fixture(scope="module")
@@ -91,12 +98,18 @@ def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, eng
     _sh(["git", "init", "-q"], repo)
     out = _sh(["prefpipe", "repro", "--jobs", "2", "--engine", engine], repo)
     n = _n_matrix(repo)
-    m = re.search(rf"{n} of {n} matrix items and (\d+) upstream stage items to run, 2 at", out)
+    m = re.search(
+        rf"{n} of {n} matrix and foreach items and (\d+) upstream stage items to run, 2 at", out
+    )
     # Every stage upstream of the sweep is a matrix over task x seed now: nothing upstream is
-    # left to a plain dvc repro, and two tasks' baselines, rollouts, ... run side by side.
+    # left to a plain dvc repro, and two tasks' baselines, rollouts, ... run side by side; so
+    # do the per-task clips, HIT files and Z-tests (only the report is left to dvc repro).
     assert m and int(m[1]) == 0, out[-2000:]
     done = n + int(m[1])
     assert f"{done} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
+    # Each item's own output goes to .prefpipe/logs; what DVC prints here is the closing
+    # dvc repro's, which has only the report left to run.
+    assert _ran(out) == {"report"}, out[-2000:]
     seq, par = _artifact_hashes(sequential), _artifact_hashes(repo)
     assert seq.keys() == par.keys() and len(seq) >= 12
     assert seq == par
