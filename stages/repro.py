@@ -30,13 +30,17 @@ it runs lives (checked for uncommitted changes, as the stages' dependencies are)
 
 @app.command("repro")
 def main(
-    targets: Annotated[list[str] | None, typer.Argument(help="matrix items or stage names")] = None,
+    targets: Annotated[
+        list[str] | None, typer.Argument(help="stage items (matrix, foreach) or stage names")
+    ] = None,
     jobs: Annotated[
         int | None, typer.Option("--jobs", "-j", min=1, help="default: all cores")
     ] = None,
     engine: Annotated[str, typer.Option(help="local | ray | slurm")] = "local",
     address: Annotated[str | None, typer.Option(help="Ray cluster address")] = None,
-    force: Annotated[bool, typer.Option(help="re-run the matrix items even if up to date")] = False,
+    force: Annotated[
+        bool, typer.Option(help="re-run the matrix and foreach items even if up to date")
+    ] = False,
     no_shared_fs: Annotated[
         bool,
         typer.Option(
@@ -53,7 +57,7 @@ def main(
         typer.Option(help="--no-shared-fs: where workers make their clones (default: their tmp)"),
     ] = None,
 ) -> None:
-    """dvc repro, with the sweep/evaluate matrix items run in parallel on ENGINE."""
+    """dvc repro, with the matrix and foreach stage items run in parallel on ENGINE."""
     if engine not in ("local", "ray", "slurm"):
         typer.secho(
             f"Error: --engine {engine!r}: must be local, ray or slurm",
