@@ -4,7 +4,7 @@ Same task settings (params.yaml's), same process, one torch thread, runs alterna
 machine noise hits every variant alike. Variants: ``plain`` (SB3 PPO, env reward, VecNormalize
 if the task uses it), ``learned`` (RelabelingPPO with the reward ensemble, float32) and, with
 ``--bfloat16``, ``learned-bf16`` (the ensemble's forward pass under bfloat16 autocast: what
-``reward_model.bfloat16: true`` runs). Prints
+``reward_model.bfloat16: true`` runs), both with the sweep's ``sweep.pessimism``. Prints
 each run and each variant's ratio to ``plain`` (target >= 0.95), of the medians and of the
 best runs (noise from other work on the machine only ever slows a run down).
 
@@ -41,11 +41,13 @@ def _plain(task: Task, cfg: TaskConfig, steps: int) -> float:
     return model.num_timesteps / (time.perf_counter() - t0)
 
 
-def _learned(task: Task, cfg: TaskConfig, steps: int, ens: RewardEnsemble, bf16: bool) -> float:
+def _learned(
+    task: Task, cfg: TaskConfig, steps: int, ens: RewardEnsemble, pessimism: float, bf16: bool
+) -> float:
     venv, rec = make_venv(task, cfg)
     model = make_ppo(venv, cfg.ppo, seed=0)
     seed_envs(venv, 0)
-    model.reward_fn = LearnedReward(ens, bfloat16=bf16)
+    model.reward_fn = LearnedReward(ens, pessimism, bfloat16=bf16)
     model.recorder = rec
     t0 = time.perf_counter()
     model.learn(steps)
@@ -68,14 +70,18 @@ def main() -> None:
     env = task.make_env(cfg.env_kwargs)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]  # type: ignore[index]
     ens = RewardEnsemble(reward_input_dim(obs_dim, act_dim), rm.hidden, rm.ensemble_size)
-    print(f"{args.task}  PPO: {cfg.ppo}\nreward model: ensemble {rm.ensemble_size} x {rm.hidden}")
+    k = params.sweep.pessimism  # as the sweep runs it: absorbing steps pay mean - k std
+    print(
+        f"{args.task}  PPO: {cfg.ppo}\nreward model: ensemble {rm.ensemble_size} x {rm.hidden}, "
+        f"pessimism {k}"
+    )
 
     variants: dict[str, Callable[[], float]] = {
         "plain": lambda: _plain(task, cfg, args.steps),
-        "learned": lambda: _learned(task, cfg, args.steps, ens, bf16=False),
+        "learned": lambda: _learned(task, cfg, args.steps, ens, k, bf16=False),
     }
     if args.bfloat16:
-        variants["learned-bf16"] = lambda: _learned(task, cfg, args.steps, ens, bf16=True)
+        variants["learned-bf16"] = lambda: _learned(task, cfg, args.steps, ens, k, bf16=True)
     runs: dict[str, list[float]] = {name: [] for name in variants}
     for i in range(args.repeats):
         for name, run in variants.items():
