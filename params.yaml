@@ -117,10 +117,10 @@ sweep:
            selection: uniform, candidates: 1}
   standardize: true         # each learned reward to mean 0, std 1 on pi_beta's rollouts before Omega
   critic_warmup_steps: 49152 # value function only, on the new reward, before the actor moves
-  # k: absorbing steps pay the ensemble's mean - k std. 0 let LunarLander's Omega_H = 1 policy crash
-  # in 54% of its episodes at seed 1 (R^_H paid for endings it had not seen); 1 gave 10%
-  # (docs/experiments/pessimism-2026-12-16.md).
-  pessimism: 1.0
+  # k: absorbing steps pay the ensemble's mean - k std. k = 1 mended the three worst LunarLander
+  # items of k = 0, but at five seeds it failed more checks on every task than 0 (run 10:
+  # docs/experiments/pessimism-2026-12-16.md).
+  pessimism: 0.0
 human:
   aggregate: majority        # majority | mean: several workers' answers -> one label
   render_rounds: [0]         # rounds whose clips and MTurk HIT files are produced

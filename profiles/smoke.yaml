@@ -43,5 +43,6 @@ sweep:
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 30,
            selection: disagreement, candidates: 3}
   critic_warmup_steps: 256
+  pessimism: 1.0
 evaluate: {episodes: 2}
 audit: {episodes: 1, pairs: 100}
