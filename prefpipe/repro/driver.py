@@ -79,7 +79,7 @@ def parallel_repro(
     where = f"{engine}, isolated clones of {iso.rev[:10]}" if iso else engine
     n_items = sum(i in p.needs for i in p.items)
     say(
-        f"{n_items} of {len(p.matrix_all)} matrix and foreach items and "
+        f"{n_items} of {len(p.all_items)} matrix and foreach items and "
         f"{len(p.items) - n_items} upstream "
         f"stage items to run, {jobs} at a time on {where}"
     )

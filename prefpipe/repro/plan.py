@@ -22,7 +22,7 @@ class Plan:
     """Stage items upstream of the matrix, brought up to date first with plain dvc repro."""
     items: dict[str, tuple[str, ...]]
     """Stale matrix and foreach items, each with the items it waits for."""
-    matrix_all: tuple[str, ...]
+    all_items: tuple[str, ...]
     """All matrix and foreach items (stale or not)."""
     needs: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """Every stage item each stale item needs (upstream and matrix), for isolated workers."""
@@ -46,11 +46,11 @@ def plan(
     import networkx as nx
     from dvc.repo import Repo
 
-    matrix = _item_stage_names(root)
+    item_stages = _item_stage_names(root)
     with Repo(str(root)) as repo:
         graph = repo.index.graph  # edges point from a stage to its dependencies
         names = {s: address(s, root) for s in graph.nodes}
-        items = [s for s in graph.nodes if s.name.split("@")[0] in matrix]
+        items = [s for s in graph.nodes if s.name.split("@")[0] in item_stages]
         if targets:
             items = [s for s in items if names[s] in targets or s.name.split("@")[0] in targets]
         below = {s: nx.descendants(graph, s) for s in items}
@@ -66,9 +66,9 @@ def plan(
         sources = {"dvc.yaml"} | {
             str(d.def_path) for st in selected for d in st.deps if str(d.def_path) not in written
         }
-    matrix_names = set(needs)
+    item_names = set(needs)
     if force:
-        stale_items = matrix_names | stale(root, [d for d in deps if d not in matrix_names])
+        stale_items = item_names | stale(root, [d for d in deps if d not in item_names])
     else:
         stale_items = stale(root, list(deps))
     # An item downstream of a stale one will be stale once that one runs, though status cannot
@@ -85,7 +85,7 @@ def plan(
         items={
             k: tuple(d for d in v if d in stale_items) for k, v in deps.items() if k in stale_items
         },
-        matrix_all=tuple(sorted(matrix_names)),
+        all_items=tuple(sorted(item_names)),
         needs={k: v for k, v in needs.items() if k in stale_items},
         sources=tuple(sorted(sources)),
     )

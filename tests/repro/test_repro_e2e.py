@@ -60,7 +60,7 @@ def _smoke_params(repo: Path, tasks: list[str]) -> None:
     (repo / "params.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
 
 
-def _n_matrix(repo: Path) -> int:
+def _n_items(repo: Path) -> int:
     """Matrix and foreach items: per task and seed train_baseline, sample_rollouts,
     make_queries, label, fit_reward and evaluate_baseline; per task, Omega and seed sweep and
     evaluate; per task of scratch.tasks and seed scratch; per task render_queries, export_hits
@@ -97,7 +97,7 @@ def test_parallel_repro_matches_sequential(sequential: Path, tmp_path: Path, eng
     _smoke_params(repo, ["lunar", "social_nav"])
     _sh(["git", "init", "-q"], repo)
     out = _sh(["prefpipe", "repro", "--jobs", "2", "--engine", engine], repo)
-    n = _n_matrix(repo)
+    n = _n_items(repo)
     m = re.search(
         rf"{n} of {n} matrix and foreach items and (\d+) upstream stage items to run, 2 at", out
     )
@@ -159,7 +159,7 @@ def test_no_shared_fs_smoke_pipeline_matches_sequential(sequential: Path, tmp_pa
     out = _sh(
         ["prefpipe", "repro", "--no-shared-fs", "--jobs", "2", "--workdir", str(tmp_path)], drv
     )
-    n = _n_matrix(drv)
+    n = _n_items(drv)
     assert f"{n} done (0 from cache), 0 failed, 0 skipped" in out, out[-2000:]
     logs = {log.name.removesuffix(".log"): log for log in (drv / ".prefpipe" / "logs").iterdir()}
     assert len(logs) == n
