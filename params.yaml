@@ -113,6 +113,9 @@ label:
     equal:      {beta: null, gamma: 1.0, mistake: 0.0, skip: 0.0, equal: 0.1}
     mistake:    {beta: null, gamma: 1.0, mistake: 0.1, skip: 0.0, equal: 0.0}
 sweep:
+  # selection disagreement (candidates 3) at five seeds passed 11 checks against uniform's 10 but
+  # failed Hopper's check 1, which uniform passes, so uniform stays (run 11:
+  # docs/experiments/disagreement-2026-12-16.md).
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400,
            selection: uniform, candidates: 1}
   standardize: true         # each learned reward to mean 0, std 1 on pi_beta's rollouts before Omega
