@@ -16,7 +16,7 @@ from prefpipe.repro.isolated import (
 )
 from prefpipe.repro.plan import plan
 from prefpipe.repro.proc import dvc
-from prefpipe.repro.runcache import push_run_cache
+from prefpipe.repro.runcache import push_run_cache, save_run_cache
 from prefpipe.repro.schedule import Interrupted, Outcome, item_command, run_items
 
 
@@ -95,8 +95,15 @@ def parallel_repro(
     except Interrupted as stop:
         if iso is not None:  # what finished is on the remote: record it here too
             restore_items(root, stop.outcome.done, iso.remote_name, p.needs)
+        else:
+            save_run_cache(root, stop.outcome.done)
         raise KeyboardInterrupt from None
-    if iso is not None:
+    if iso is None:
+        # DVC writes no run-cache entry for an item with a cache: false file under outs (every
+        # stage's metrics JSON; see runcache): record them, so that a params change undone later,
+        # or a worktree with the same inputs, restores these items instead of running them again.
+        save_run_cache(root, out.done)
+    else:
         say(f"restoring {len(out.done)} items from the run-cache")
         restored, ran, lost = restore_items(root, out.done, iso.remote_name, p.needs)
         for item in ran:

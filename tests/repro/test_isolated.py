@@ -184,3 +184,23 @@ def test_an_item_with_a_cache_false_output_gets_its_run_cache_entry(tmp_path: Pa
     lock = yaml.safe_load((drv / "dvc.lock").read_text())["stages"]
     (md5,) = [o["md5"] for o in lock["evaluate@1"]["outs"] if o["path"] == "ev1.json"]
     assert (drv / ".dvc" / "cache" / "files" / "md5" / md5[:2] / md5[2:]).read_text() == "{}"
+
+
+def test_a_local_run_records_its_items_run_cache_entries(tmp_path: Path) -> None:
+    """The local engine records a run-cache entry for every item it ran, so that undoing a
+    change restores the items from the cache instead of running them again; plain dvc repro
+    would have recorded none for prep and evaluate (a cache: false file under outs)."""
+    _, _, drv = _toy(tmp_path, fail=0)
+    out = parallel_repro(drv, jobs=2, say=lambda _: None)
+    assert not out.failed
+    items = {"prep", "sweep@1", "sweep@2", "sweep@3", "evaluate@1", "evaluate@2", "evaluate@3"}
+    assert _run_cache_items(drv) == items
+    (drv / "src.txt").write_text("changed")
+    _sh(["dvc", "repro"], drv)
+    (drv / "src.txt").write_text("s")  # undone: every item is in the run-cache
+    log = subprocess.run(
+        [sys.executable, "-m", "dvc", "repro"], cwd=drv, capture_output=True, text=True, check=True
+    ).stdout
+    for item in items:
+        assert f"Stage '{item}' is cached - skipping run" in log, (item, log)
+    assert (drv / "ev1.txt").read_text() == "ss1!"
