@@ -128,6 +128,7 @@ reward_model:
   noise_prob: 0.1
   beta_refit_queries: 600
   seed: 0
+  bfloat16: false
 rollouts:
   episodes: 60
   seed: 1000
@@ -209,3 +210,8 @@ evaluate:
 audit:
   episodes: 5
   seed: 20000
+  pairs: 1000
+report:
+  queries_level: 0.9
+  queries_keep: 0.8
+  queries_window: 20
