@@ -198,9 +198,7 @@ def test_a_local_run_records_its_items_run_cache_entries(tmp_path: Path) -> None
     (drv / "src.txt").write_text("changed")
     _sh(["dvc", "repro"], drv)
     (drv / "src.txt").write_text("s")  # undone: every item is in the run-cache
-    log = subprocess.run(
-        [sys.executable, "-m", "dvc", "repro"], cwd=drv, capture_output=True, text=True, check=True
-    ).stdout
+    log = _sh(["dvc", "repro"], drv)
     for item in items:
         assert f"Stage '{item}' is cached - skipping run" in log, (item, log)
     assert (drv / "ev1.txt").read_text() == "ss1!"
