@@ -69,7 +69,7 @@ baseline:
   # lunar and hopper; see profiles/paper.yaml).
   initial_queries: 200
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000,
-           selection: uniform, candidates: 1}
+           selection: uniform, candidates: 1, deterministic_share: 0.0}
 # The paper's Q3: preference RL from a random policy on R_H alone (Christiano et al. 2017): PPO
 # on R^_H, learned online from the teacher label.teacher, for task.<name>.baseline_steps (pi_beta's
 # budget); no pi_beta, no R^_beta. tasks: which tasks get such a run (each run seed); [] none.
@@ -77,7 +77,7 @@ scratch:
   tasks: []
   initial_queries: 100
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1400,
-           selection: uniform, candidates: 1}
+           selection: uniform, candidates: 1, deterministic_share: 0.0}
 reward_model:
   hidden: [256, 256, 256]
   ensemble_size: 3
@@ -117,7 +117,7 @@ sweep:
   # failed Hopper's check 1, which uniform passes, so uniform stays (run 11:
   # docs/experiments/disagreement-2026-12-16.md).
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400,
-           selection: uniform, candidates: 1}
+           selection: uniform, candidates: 1, deterministic_share: 0.0}
   standardize: true         # each learned reward to mean 0, std 1 on pi_beta's rollouts before Omega
   critic_warmup_steps: 49152 # value function only, on the new reward, before the actor moves
   # k: absorbing steps pay the ensemble's mean - k std. k = 1 mended the three worst LunarLander

@@ -91,6 +91,9 @@ class TaskConfig(Section):
     """The report's filmstrips (paper Figs. 4-5) show every k-th step of an evaluation episode."""
 
 
+_UNIT = rule(lambda v: 0 <= v <= 1, "must be in [0, 1]")
+
+
 class OnlineConfig(Section):
     """Schedule for collecting oracle queries on the policy's own rollouts while it trains."""
 
@@ -107,6 +110,11 @@ class OnlineConfig(Section):
     candidates: Annotated[int, GE1]
     """k: with ``disagreement`` or ``entropy``, pairs drawn per pair labelled (>= 2); 1 with
     ``uniform``."""
+    deterministic_share: Annotated[Float, _UNIT]
+    """Share of each update's queries cut from deterministic episodes of the current policy (one
+    per training env, played on envs of their own) instead of the latest training episodes: the
+    behaviour evaluation sees, which the training episodes, played with sampled actions, need not
+    show (a policy that hovers under its action noise may land or crash without it). 0: none."""
 
     @model_validator(mode="after")
     def _candidates_fit_the_selection(self) -> Self:
@@ -300,9 +308,6 @@ class AuditConfig(Section):
     pairs: Annotated[int, GE0]
     """Fresh segment pairs of those episodes on which R^_H is compared with the error-free
     oracle (drawn as ``queries`` draws them); 0: none."""
-
-
-_UNIT = rule(lambda v: 0 <= v <= 1, "must be in [0, 1]")
 
 
 class ReportConfig(Section):

@@ -251,6 +251,14 @@ def test_omega_h_must_be_in_the_unit_interval(smoke_dict: dict) -> None:
     _bad(d, r"params.yaml: omegas\[1\] = .*expected a number")
 
 
+def test_the_deterministic_share_is_a_share(smoke_dict: dict) -> None:
+    d = copy.deepcopy(smoke_dict)
+    d["sweep"]["online"]["deterministic_share"] = 1.5
+    _bad(d, r"params.yaml: sweep.online.deterministic_share = 1.5: must be in \[0, 1\]")
+    del d["baseline"]["online"]["deterministic_share"]
+    _bad(d, r"params.yaml: baseline.online.deterministic_share: missing")
+
+
 def test_mistake_range_and_the_old_error_rate_is_gone(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["label"]["teachers"]["oracle"]["mistake"] = 1.5

@@ -21,6 +21,7 @@ from prefpipe.training import (
     collect_episodes,
     make_ppo,
     make_venv,
+    play_deterministic,
     seed_envs,
     set_single_thread,
     train_with_preferences,
@@ -92,7 +93,15 @@ def train_from_scratch(
     rec.curve.clear()
     rec.num_steps = 0
     timing = train_with_preferences(
-        model, rec, cfg.baseline_steps, learner, schedule.online, rng, progress, refit=learned
+        model,
+        rec,
+        cfg.baseline_steps,
+        learner,
+        schedule.online,
+        rng,
+        progress,
+        refit=learned,
+        probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
     )
     if not learned:
         t0 = time.perf_counter()

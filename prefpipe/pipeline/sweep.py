@@ -21,6 +21,7 @@ from prefpipe.tasks import get_task
 from prefpipe.training import (
     PreferenceLearner,
     make_venv,
+    play_deterministic,
     seed_envs,
     set_single_thread,
     train_with_preferences,
@@ -95,7 +96,16 @@ def train_sweep_policy(
         a, b = query_segments(rollouts, joined, cfg.segment_length)
         learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
     start_steps = model.num_timesteps
-    timing = train_with_preferences(model, rec, cfg.sweep_steps, learner, online, rng, progress)
+    timing = train_with_preferences(
+        model,
+        rec,
+        cfg.sweep_steps,
+        learner,
+        online,
+        rng,
+        progress,
+        probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
+    )
     with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
         save_policy(model, venv, tmp)
         r_human.save(tmp / REWARD_HUMAN_FILE, meta={"task": item.task, "kind": "human"})
