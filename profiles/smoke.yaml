@@ -30,7 +30,7 @@ task:
 baseline:
   initial_queries: 10
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20, selection: entropy,
-           candidates: 2}
+           candidates: 2, deterministic_share: 0.4}
 scratch:
   tasks: [lunar, hopper]
   initial_queries: 10
@@ -41,7 +41,7 @@ rollouts: {episodes: 2, deterministic: false, action_noise: [0.0, 0.5]}
 queries: {n_queries: 20, rounds: 2, end_fraction: 0.3}
 sweep:
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 30,
-           selection: disagreement, candidates: 3}
+           selection: disagreement, candidates: 3, deterministic_share: 0.6}
   critic_warmup_steps: 256
   pessimism: 1.0
 evaluate: {episodes: 2}

@@ -50,7 +50,9 @@ def _bad(d: dict, msg: str) -> str:
     return str(err.value)
 
 
-@pytest.mark.parametrize("profile", ["default", "smoke", "paper", "reproduction"])
+@pytest.mark.parametrize(
+    "profile", ["default", "smoke", "paper", "reproduction", "estimated-baseline"]
+)
 def test_profiles_are_valid(profile: str) -> None:
     p = params_from_dict(profile_params(BASE, ROOT / "profiles" / f"{profile}.yaml"))
     assert p.profile == profile
@@ -80,7 +82,7 @@ def test_the_paper_and_smoke_profiles_hold_what_the_project_runs() -> None:
     assert smoke.task_config("hopper").ppo.gamma == base.task_config("hopper").ppo.gamma
 
 
-@pytest.mark.parametrize("profile", ["smoke", "paper", "reproduction"])
+@pytest.mark.parametrize("profile", ["smoke", "paper", "reproduction", "estimated-baseline"])
 def test_profiles_hold_only_the_keys_that_differ_from_params_yaml(profile: str) -> None:
     overlay = yaml.safe_load((ROOT / "profiles" / f"{profile}.yaml").read_text())
     for path in _paths(overlay):
