@@ -409,10 +409,14 @@ def test_play_deterministic_plays_one_seeded_episode_per_env_off_the_training_en
     model, venv = _trained(cfg)
     rec = venv.venv if normalize_obs else venv
     before = (len(rec.curve), rec.num_steps)
+    norm = unwrap_vec_normalize(venv)
+    stats = None if norm is None else (norm.obs_rms.mean.copy(), norm.obs_rms.var.copy())
     rollouts = play_deterministic(model, LUNAR, cfg, seed=77)
     assert (len(rec.curve), rec.num_steps) == before  # the training envs were not stepped
+    if norm is not None and stats is not None:  # nor their statistics updated
+        np.testing.assert_array_equal(norm.obs_rms.mean, stats[0])
+        np.testing.assert_array_equal(norm.obs_rms.var, stats[1])
     assert rollouts.n_episodes == cfg.ppo.n_envs
-    norm = unwrap_vec_normalize(venv)
     for i in range(cfg.ppo.n_envs):
         env = LUNAR.make_env(cfg.env_kwargs)
         obs, _ = env.reset(seed=77 + i)
@@ -428,6 +432,19 @@ def test_play_deterministic_plays_one_seeded_episode_per_env_off_the_training_en
                 np.testing.assert_allclose(ep.obs[t + 1], obs, rtol=0, atol=1e-6)
         assert terminated or truncated
         assert bool(rollouts.terminated[i]) == terminated
+
+
+def test_play_deterministic_when_every_env_ends_in_the_same_step(cfg: TaskConfig) -> None:
+    # A hovering or standing policy reaches the time limit in every env at once.
+    ppo = cfg.ppo.model_copy(update={"n_envs": 3})
+    cfg = cfg.model_copy(update={"ppo": ppo, "env_kwargs": {"max_episode_steps": 5}})
+    model, _ = _trained(cfg)
+    rollouts = play_deterministic(model, LUNAR, cfg, seed=5)
+    assert rollouts.n_episodes == 3
+    assert rollouts.length.tolist() == [5, 5, 5] and not rollouts.terminated.any()
+    for i in range(3):
+        first, _ = LUNAR.make_env(cfg.env_kwargs).reset(seed=5 + i)
+        np.testing.assert_array_equal(rollouts.episode(i).obs[0], first)
 
 
 class _Learner:
@@ -478,6 +495,8 @@ def test_the_deterministic_share_of_each_update_comes_from_the_probe(
     train_with_preferences(model, rec, 3 * 512, learner, online, rng, lambda _: None, probe=probe)  # type: ignore[arg-type]
     assert learner.asked == per_update * 3
     assert len(seeds) == (3 if share else 0) and len(set(seeds)) == len(seeds)
+    fresh = np.random.default_rng(0).bit_generator.state
+    assert (rng.bit_generator.state == fresh) == (not share)  # share 0 draws nothing
     if share:
         with pytest.raises(ValueError, match="needs a probe"):
             train_with_preferences(model, rec, 512, _Learner(), online, rng, lambda _: None)  # type: ignore[arg-type]

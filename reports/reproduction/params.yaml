@@ -106,6 +106,7 @@ baseline:
     max_queries: 1000
     selection: uniform
     candidates: 1
+    deterministic_share: 0.0
 scratch:
   tasks:
   - lunar
@@ -118,6 +119,7 @@ scratch:
     max_queries: 1400
     selection: uniform
     candidates: 1
+    deterministic_share: 0.0
 reward_model:
   hidden:
   - 256
@@ -196,6 +198,7 @@ sweep:
     max_queries: 400
     selection: uniform
     candidates: 1
+    deterministic_share: 0.0
   standardize: true
   critic_warmup_steps: 49152
   pessimism: 0.0
