@@ -1,9 +1,11 @@
-profile: reproduction
+profile: estimated-baseline
 tasks:
 - lunar
 - hopper
 seeds:
 - 0
+- 1
+- 2
 omegas:
 - 0.0
 - 0.25
@@ -31,7 +33,7 @@ task:
     segment_length: 50
     clip_fps: 20
     clip_every: 1
-    preference_weight: 2.0
+    preference_weight: 4.0
     tie_threshold: 0.5
     noise_hold: 1
     env_kwargs: {}
@@ -101,10 +103,9 @@ baseline:
     max_queries: 1000
     selection: uniform
     candidates: 1
+    deterministic_share: 0.0
 scratch:
-  tasks:
-  - lunar
-  - hopper
+  tasks: []
   initial_queries: 100
   online:
     enabled: true
@@ -113,6 +114,7 @@ scratch:
     max_queries: 1400
     selection: uniform
     candidates: 1
+    deterministic_share: 0.0
 reward_model:
   hidden:
   - 256
@@ -191,6 +193,7 @@ sweep:
     max_queries: 400
     selection: uniform
     candidates: 1
+    deterministic_share: 0.0
   standardize: true
   critic_warmup_steps: 49152
   pessimism: 0.0
