@@ -257,6 +257,7 @@ def test_the_deterministic_share_is_a_share(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["sweep"]["online"]["deterministic_share"] = 1.5
     _bad(d, r"params.yaml: sweep.online.deterministic_share = 1.5: must be in \[0, 1\]")
+    d["sweep"]["online"]["deterministic_share"] = 0.5
     del d["baseline"]["online"]["deterministic_share"]
     _bad(d, r"params.yaml: baseline.online.deterministic_share: missing")
 
