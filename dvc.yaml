@@ -459,6 +459,7 @@ stages:
       - task.${item.task}.preference_weight
       - task.${item.task}.tie_threshold
       - task.${item.task}.env_kwargs
+      - task.${item.task}.sweep_online
     outs:
       - data/sweep/${item.task}-${item.omega}-${item.seed}
       - reports/metrics/sweep/${item.task}-${item.omega}-${item.seed}.json:
@@ -715,6 +716,8 @@ stages:
       - task
       - human.seed
       - report
+      - sweep.online.selection    # the queries table names the online selection
+      - scratch.online.selection
     outs:
       - reports/index.html:
           cache: false

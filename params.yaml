@@ -26,6 +26,7 @@ task:
     baseline_reward: env     # env | estimated (see baseline below)
     label_source: oracle     # oracle | human (answers in data/human/<task>/)
     filmstrip_every: 40      # the report's filmstrips show every 40th step (0.8 s)
+    sweep_online: {}         # keys of sweep.online this task's sweep sets otherwise
   social_nav:
     # SB3's default PPO settings, 4 envs; actor and critic 128-128 (paper Sec. V-A).
     ppo: {n_envs: 4, n_steps: 2048, batch_size: 64, n_epochs: 10, learning_rate: 3.0e-4,
@@ -45,6 +46,7 @@ task:
     baseline_reward: env
     label_source: oracle
     filmstrip_every: 20      # 2 s
+    sweep_online: {}         # keys of sweep.online this task's sweep sets otherwise
   hopper:
     # 16 envs, 256 steps each, batch 512, 5 epochs, VecNormalize on observations: about 3,700
     # steps/s on one core here (return 1,424 at 800k steps, still rising); 128-128 as the paper.
@@ -63,6 +65,7 @@ task:
     baseline_reward: env
     label_source: oracle
     filmstrip_every: 50      # 0.4 s
+    sweep_online: {}         # keys of sweep.online this task's sweep sets otherwise
 baseline:
   # task.<name>.baseline_reward: env: PPO on the env reward, R^_beta fitted on the side from a
   # 0%-error oracle (fast). estimated: PPO on R^_beta learned online (the paper's choice for

@@ -29,6 +29,7 @@ from prefpipe.validation import (
     Seq,
     Sizes,
     check,
+    first_error,
     omega_part,
     one_line,
     read_yaml_mapping,
@@ -89,6 +90,12 @@ class TaskConfig(Section):
     and the sweep collects no oracle queries online."""
     filmstrip_every: Annotated[int, GE1]
     """The report's filmstrips (paper Figs. 4-5) show every k-th step of an evaluation episode."""
+    sweep_online: dict[str, Any]
+    """Keys of ``sweep.online`` this task's sweep sets otherwise, laid over it ({}: none; see
+    :meth:`Params.sweep_online`). Budgets differ by task because PPO learns in whole rollouts:
+    the sweep's ``update_every_steps`` chunks round up to ``n_envs * n_steps`` steps (LunarLander:
+    32,768 per chunk of 20,000), so the same schedule gives tasks with long rollouts fewer
+    updates, and fewer online queries, in ``sweep_steps``."""
 
 
 _UNIT = rule(lambda v: 0 <= v <= 1, "must be in [0, 1]")
@@ -392,6 +399,12 @@ class Params(Section):
         check(len(set(humans)) == len(humans), "omegas", humans, why)
         why = f"must be one of seeds ({seeds}): people label that seed's queries"
         check(self.human.seed in seeds, "human.seed", self.human.seed, why)
+        for name, cfg in self.task.items():
+            try:
+                _overlay(self.sweep.online, cfg.sweep_online)
+            except ValidationError as err:
+                key, value, why = first_error(err)
+                check(False, f"task.{name}.sweep_online.{key}", value, why)
         return self
 
     @property
@@ -399,11 +412,22 @@ class Params(Section):
         """The sweep's Omegas as (Omega_beta, Omega_H) pairs, in params order."""
         return tuple(Omega.from_human(h) for h in self.omegas)
 
+    def sweep_online(self, name: str) -> OnlineConfig:
+        """``sweep.online`` with ``task.<name>.sweep_online`` laid over it: the online query
+        schedule of that task's sweep."""
+        return _overlay(self.sweep.online, self.task_config(name).sweep_online)
+
     def task_config(self, name: str) -> TaskConfig:
         """Settings of one task, with a clear error for a task missing from params."""
         if name not in self.task:
             raise ParamsError(f"task.{name}: no settings for this task in params")
         return self.task[name]
+
+
+def _overlay(base: OnlineConfig, keys: Mapping[str, Any]) -> OnlineConfig:
+    """``base`` with ``keys`` replacing its values, validated as a whole (raises
+    ValidationError)."""
+    return OnlineConfig.model_validate({**base.model_dump(), **keys})
 
 
 # --- Loading -------------------------------------------------------------------------------

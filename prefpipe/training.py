@@ -269,17 +269,19 @@ def play_deterministic(model: PPO, task: Task, cfg: TaskConfig, seed: int) -> Ro
         probe.obs_rms = copy.deepcopy(trained.obs_rms)
         probe.training = False
     probe.seed(seed)
-    obs = probe.reset()
     first: list[Episode | None] = [None] * n
-    while any(ep is None for ep in first):
-        action, _ = model.predict(np.asarray(obs), deterministic=True)
-        obs, _, dones, _ = probe.step(action)
-        done_idx = np.flatnonzero(dones)
-        if len(done_idx):  # the recorder appends the finished episodes in env order
-            for i, ep in zip(done_idx, list(rec.episodes)[-len(done_idx) :], strict=True):
-                if first[i] is None:
-                    first[i] = ep
-    probe.close()
+    try:
+        obs = probe.reset()
+        while any(ep is None for ep in first):
+            action, _ = model.predict(np.asarray(obs), deterministic=True)
+            obs, _, dones, _ = probe.step(action)
+            done_idx = np.flatnonzero(dones)
+            if len(done_idx):  # the recorder appends the finished episodes in env order
+                for i, ep in zip(done_idx, list(rec.episodes)[-len(done_idx) :], strict=True):
+                    if first[i] is None:
+                        first[i] = ep
+    finally:
+        probe.close()
     return Rollouts.from_episodes([ep for ep in first if ep is not None], task.feature_names)
 
 
@@ -348,7 +350,7 @@ def train_with_preferences(
                 if probe is None:
                     raise ValueError("online.deterministic_share > 0 needs a probe")
                 learner.query(probe(int(rng.integers(2**31))), n_det, rng)
-            if n_new > n_det or not n_det:  # (with n_new 0 as before the option existed)
+            if n_new > n_det:
                 learner.query(rec.recent_rollouts(), n_new - n_det, rng)
             msg += f"  queries {learner.n_queries}"
             if refit:

@@ -135,6 +135,13 @@ def _dotted(parts: typing.Iterable[int | str]) -> str:
 
 def one_line(err: ValidationError) -> str:
     """The first error of ``err`` as ``<dotted.key> = <value>: <why>``."""
+    key, value, why = first_error(err)
+    return f"{key}: {why}" if value is NO_VALUE else f"{key} = {value!r}: {why}"
+
+
+def first_error(err: ValidationError) -> tuple[str, object, str]:
+    """The first error of ``err``: its dotted key, the value there (``NO_VALUE`` for a missing
+    key) and why it is refused."""
     e = err.errors(include_url=False)[0]
     loc, kind, ctx = tuple(e["loc"]), e["type"], e.get("ctx") or {}
     if kind == "params":  # one of our checks: it may name a key below loc
@@ -144,5 +151,4 @@ def one_line(err: ValidationError) -> str:
     else:
         value = NO_VALUE if kind == "missing" else e["input"]
         why = _WHY.get(kind, e["msg"])
-    key = _dotted(loc)
-    return f"{key}: {why}" if value is NO_VALUE else f"{key} = {value!r}: {why}"
+    return _dotted(loc), value, why

@@ -11,6 +11,7 @@ task:
     clip_fps: 10
     preference_weight: 1.0
     baseline_reward: estimated
+    sweep_online: {max_queries: 25}   # below sweep.online's 30: the stage tests see it
   social_nav:
     ppo: {n_envs: 2, n_steps: 128, n_epochs: 1, net_arch: [16, 16]}
     baseline_steps: 512

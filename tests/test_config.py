@@ -85,9 +85,14 @@ def test_the_paper_and_smoke_profiles_hold_what_the_project_runs() -> None:
 @pytest.mark.parametrize("profile", ["smoke", "paper", "reproduction", "estimated-baseline"])
 def test_profiles_hold_only_the_keys_that_differ_from_params_yaml(profile: str) -> None:
     overlay = yaml.safe_load((ROOT / "profiles" / f"{profile}.yaml").read_text())
+    composed = compose(BASE_DICT, overlay)
     for path in _paths(overlay):
         value = _get(overlay, path)
-        if not isinstance(value, dict):
+        if path[:1] == ("task",) and path[2:3] == ("sweep_online",) and len(path) == 4:
+            # laid over the profile's sweep.online: a key there must change it
+            same = value == _get(composed, ("sweep", "online", path[3]))
+            assert not same, f"{_dotted(path)} repeats sweep.online"
+        elif not isinstance(value, dict):
             assert value != _get(BASE_DICT, path), f"{_dotted(path)} repeats params.yaml"
 
 
@@ -260,6 +265,34 @@ def test_the_deterministic_share_is_a_share(smoke_dict: dict) -> None:
     d["sweep"]["online"]["deterministic_share"] = 0.5
     del d["baseline"]["online"]["deterministic_share"]
     _bad(d, r"params.yaml: baseline.online.deterministic_share: missing")
+
+
+def test_a_task_lays_its_own_keys_over_sweep_online(smoke_dict: dict) -> None:
+    d = copy.deepcopy(smoke_dict)
+    d["task"]["lunar"]["sweep_online"] = {"queries_per_update": 40, "max_queries": 600}
+    p = params_from_dict(d)
+    lunar, base = p.sweep_online("lunar"), p.sweep.online
+    assert (lunar.queries_per_update, lunar.max_queries) == (40, 600)
+    assert lunar.model_dump() == {**base.model_dump(), "queries_per_update": 40, "max_queries": 600}
+    assert p.sweep_online("hopper") == base == p.sweep.online  # {}: sweep.online as it is
+    with pytest.raises(ParamsError, match=r"task.cartpole: no settings"):
+        p.sweep_online("cartpole")
+
+
+def test_a_tasks_sweep_online_keys_are_checked_as_sweep_onlines(smoke_dict: dict) -> None:
+    d = copy.deepcopy(smoke_dict)
+    d["task"]["lunar"]["sweep_online"] = {"max_queries": -1}
+    _bad(d, r"params.yaml: task.lunar.sweep_online.max_queries = -1: must be >= 0$")
+    d["task"]["lunar"]["sweep_online"] = {"max_querys": 600}
+    _bad(d, r"params.yaml: task.lunar.sweep_online.max_querys: unknown key; expected one of ")
+    d["task"]["lunar"]["sweep_online"] = {"selection": "uniform"}  # smoke: candidates 3
+    _bad(d, r"task.lunar.sweep_online.candidates = 3: must be 1 with selection 'uniform'$")
+    d["task"]["lunar"]["sweep_online"] = {"selection": "uniform", "candidates": 1}
+    assert params_from_dict(d).sweep_online("lunar").selection == "uniform"
+    d["task"]["lunar"]["sweep_online"] = [600]
+    _bad(d, r"params.yaml: task.lunar.sweep_online = \[600\]: expected a mapping$")
+    del d["task"]["lunar"]["sweep_online"]
+    _bad(d, r"params.yaml: task.lunar.sweep_online: missing required key$")
 
 
 def test_mistake_range_and_the_old_error_rate_is_gone(smoke_dict: dict) -> None:

@@ -49,7 +49,8 @@ def train_sweep_policy(
     """Step 6: PPO bootstrapped from pi_beta on Omega_beta R^_beta + Omega_H R^_H.
 
     With the synthetic oracle and Omega_H > 0, new queries are cut from this policy's own
-    rollouts and R^_H is refitted as it trains (``sweep.online``).
+    rollouts and R^_H is refitted as it trains (``sweep.online``, with the task's
+    ``task.<name>.sweep_online`` laid over it).
     """
     omega = item.omega
     if omega is None:
@@ -76,7 +77,7 @@ def train_sweep_policy(
     loaded_steps = model.num_timesteps
     warmup_critic(model, sw.critic_warmup_steps)
     learner = None
-    online = sw.online
+    online = params.sweep_online(item.task)
     if (
         label_source(params, item.task, item.seed) == "oracle"
         and online.enabled

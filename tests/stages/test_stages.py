@@ -64,6 +64,9 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
         assert curve["queries"].max() <= used
         if o > 0:  # the label stage's queries, then the online ones as they come
             assert curve["queries"].min() > 0 and used > curve["queries"].min()
+            # up to task.lunar.sweep_online's cap, not sweep.online's (smoke: 25, not 30)
+            assert used == params["task"]["lunar"]["sweep_online"]["max_queries"] == 25
+            assert params["sweep"]["online"]["max_queries"] == 30
         else:
             assert (curve["queries"] == 0).all() and used == 0
         res = run(
