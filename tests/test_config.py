@@ -23,6 +23,7 @@ from tests.conftest import ROOT, smoke_task_config
 
 BASE = ROOT / "params.yaml"
 BASE_DICT = yaml.safe_load(BASE.read_text())
+PROFILES = sorted(p.stem for p in (ROOT / "profiles").glob("*.yaml"))
 ONE_LINE = re.compile(r"^params\.yaml: [\w.\[\]]+( \+ \w+)?( = .+)?: \S.*$")
 
 
@@ -50,9 +51,13 @@ def _bad(d: dict, msg: str) -> str:
     return str(err.value)
 
 
-@pytest.mark.parametrize(
-    "profile", ["default", "smoke", "paper", "reproduction", "estimated-baseline"]
-)
+def test_the_profiles_are_the_ones_the_readme_names() -> None:
+    readme = (ROOT / "README.md").read_text()
+    assert {"default", "smoke", "paper", "reproduction", "estimated-baseline"} <= set(PROFILES)
+    assert [p for p in PROFILES if f"profiles/{p}.yaml" not in readme] == []
+
+
+@pytest.mark.parametrize("profile", PROFILES)
 def test_profiles_are_valid(profile: str) -> None:
     p = params_from_dict(profile_params(BASE, ROOT / "profiles" / f"{profile}.yaml"))
     assert p.profile == profile
@@ -82,7 +87,7 @@ def test_the_paper_and_smoke_profiles_hold_what_the_project_runs() -> None:
     assert smoke.task_config("hopper").ppo.gamma == base.task_config("hopper").ppo.gamma
 
 
-@pytest.mark.parametrize("profile", ["smoke", "paper", "reproduction", "estimated-baseline"])
+@pytest.mark.parametrize("profile", [p for p in PROFILES if p != "default"])
 def test_profiles_hold_only_the_keys_that_differ_from_params_yaml(profile: str) -> None:
     overlay = yaml.safe_load((ROOT / "profiles" / f"{profile}.yaml").read_text())
     composed = compose(BASE_DICT, overlay)
