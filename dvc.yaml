@@ -453,6 +453,7 @@ stages:
       - queries.episode_uniform
       - reward_model
       - task.${item.task}.ppo
+      - task.${item.task}.baseline_reward   # env: R_beta itself is the baseline term
       - task.${item.task}.label_source
       - task.${item.task}.sweep_steps
       - task.${item.task}.segment_length

@@ -42,7 +42,10 @@ def main(
     metrics: OutPath,
     params: ParamsOpt = PARAMS,
 ) -> None:
-    """PPO on Omega_beta R^_beta + Omega_H R^_H from the baseline policy; policy into OUT."""
+    """PPO on Omega_beta R_beta + Omega_H R^_H from the baseline policy; policy into OUT.
+
+    R_beta is the reward the baseline policy trained on: the env reward, or R^_beta (REWARD_BETA)
+    with task.<name>.baseline_reward: estimated."""
     with stage_errors():
         p = load(params, task)
         item = sweep_item(task, omega_human, seed)

@@ -28,8 +28,8 @@ def train_baseline(
 
     ``estimated`` (the paper's choice for Hopper and LunarLander): PPO trains on R^_beta, learned
     online from a 0%-error oracle on R_beta. ``env``: PPO trains on R_beta itself, while the same
-    oracle labels segments of its training episodes, and R^_beta is fitted on them at the end.
-    Either way the sweep mixes two tanh models of the same scale, as the paper requires.
+    oracle labels segments of its training episodes, and R^_beta is fitted on them at the end
+    (the audit reports it; the sweep then mixes R_beta itself with R^_H).
     Writes the policy and ``reward_beta.pt`` into ``out_dir``. ``seed`` seeds PPO, the envs
     (env i: ``1000 * seed + i``), the reward model and the choice of queries.
     """

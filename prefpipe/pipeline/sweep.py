@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from prefpipe.config import Params, ParamsError
+from prefpipe.data import Rollouts
 from prefpipe.io import atomic_path, write_tsv
 from prefpipe.pairs import query_segments
 from prefpipe.pipeline.curves import curve_rows, tail_stats
@@ -27,10 +28,29 @@ from prefpipe.training import (
     train_with_preferences,
     warmup_critic,
 )
-from prefpipe.wrappers import LearnedReward, RewardFn, Scalarized, Standardized
+from prefpipe.wrappers import EnvReward, LearnedReward, RewardFn, Scalarized, Standardized
 
 REWARD_HUMAN_FILE = "reward_human.pt"
 """In a sweep folder: this item's own copy of R^_H, refitted online."""
+
+
+def baseline_term(params: Params, task_name: str, reward_beta: Path) -> RewardFn:
+    """The reward pi_beta was trained on: R_beta itself with ``task.<name>.baseline_reward: env``
+    (the env reward; R^_beta, fitted on the side, is then only audited), R^_beta with
+    ``estimated`` (the paper's setting for LunarLander and Hopper). A sweep on R^_beta after pi_beta
+    trained on R_beta moved even Omega = (1, 0) away from pi_beta: at LunarLander seeds 5-9 its
+    metric differed from pi_beta's by -27..+16 points (reports/lunar-fresh at bf0c61e)."""
+    if params.task_config(task_name).baseline_reward == "env":
+        return EnvReward()
+    bf16 = params.reward_model.bfloat16
+    return learned_reward_fn(params, task_name, reward_beta, params.sweep.pessimism, bf16)
+
+
+def standardized(fn: RewardFn, rollouts: Rollouts) -> Standardized:
+    """``fn`` to mean 0, std 1 on the real steps of ``rollouts`` (their env rewards included, for
+    :class:`EnvReward`)."""
+    r = np.asarray(fn(rollouts.obs, rollouts.act, rollouts.env_reward), dtype=np.float64)
+    return Standardized(fn, float(r.mean()), float(max(r.std(), 1e-3)))
 
 
 def train_sweep_policy(
@@ -46,7 +66,10 @@ def train_sweep_policy(
     curve_path: Path,
     progress: Callable[[str], None] = print,
 ) -> dict[str, Any]:
-    """Step 6: PPO bootstrapped from pi_beta on Omega_beta R^_beta + Omega_H R^_H.
+    """Step 6: PPO bootstrapped from pi_beta on Omega_beta R_beta + Omega_H R^_H.
+
+    The baseline term is the reward pi_beta was trained on (:func:`baseline_term`), so that
+    Omega = (1, 0) goes on optimising pi_beta's own objective.
 
     With the synthetic oracle and Omega_H > 0, new queries are cut from this policy's own
     rollouts and R^_H is refitted as it trains (``sweep.online``, with the task's
@@ -63,11 +86,11 @@ def train_sweep_policy(
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
     r_human = load_reward(reward_human, params, item.task)
     bf16 = params.reward_model.bfloat16
-    beta_fn: RewardFn = learned_reward_fn(params, item.task, reward_beta, sw.pessimism, bf16)
+    beta_fn = baseline_term(params, item.task, reward_beta)
     human_fn: RewardFn = LearnedReward(r_human, sw.pessimism, bf16)
     if sw.standardize:  # each on its own data (pi_beta's rollouts), before Omega weighs them
-        beta_fn = Standardized.fitted(beta_fn, rollouts.obs, rollouts.act)
-        human_fn = Standardized.fitted(human_fn, rollouts.obs, rollouts.act)
+        beta_fn = standardized(beta_fn, rollouts)
+        human_fn = standardized(human_fn, rollouts)
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
     model = load_policy(baseline_dir, venv)
     model.reward_fn = Scalarized(omega.beta, omega.human, beta_fn, human_fn)
