@@ -41,9 +41,7 @@ task:
     baseline_reward: env
     label_source: oracle
     filmstrip_every: 40
-    sweep_online:
-      queries_per_update: 40
-      max_queries: 600
+    sweep_online: {}
   social_nav:
     ppo:
       n_envs: 4
