@@ -265,7 +265,13 @@ def check_shape(m: TaskMetrics) -> Check:
 
 
 def check_baseline_kept(m: TaskMetrics) -> Check:
-    """(3) At every Omega, the task's outcome rates and env return stay near pi_beta's."""
+    """(3) At every Omega, the task's outcome rates and env return stay near pi_beta's.
+
+    The bound is on the mean over seeds. Each entry of ``per_omega`` also gives the values per
+    seed, how many seeds are outside the bound on their own, and the worst seed, which a failure
+    names: one seed's collapse and a shift of every seed fail the mean alike, and call for
+    different remedies.
+    """
     th = _thresholds(m)
     base = {b.key: _mean(m, b.key, None) for b in th.kept}
     per: dict[str, dict[str, Any]] = {}
@@ -273,11 +279,27 @@ def check_baseline_kept(m: TaskMetrics) -> Check:
     for h in sorted(m.evaluate):
         per[str(h)] = {}
         for b in th.kept:
-            v = _mean(m, b.key, h)
+            values = _per_seed(m, b.key, h)
+            v = float(np.mean(values))
+            bound = b.bound(base[b.key])
             ok = b.ok(v, base[b.key])
-            per[str(h)][b.key] = {"value": v, "bound": b.bound(base[b.key]), "ok": ok}
+            worst = (max if b.kind.startswith("max") else min)(
+                range(len(values)), key=lambda i: values[i]
+            )
+            per[str(h)][b.key] = {
+                "value": v,
+                "bound": bound,
+                "ok": ok,
+                "per_seed": dict(zip((str(s) for s in m.seeds), values, strict=True)),
+                "seeds_outside": sum(not b.ok(x, base[b.key]) for x in values),
+                "worst_seed": m.seeds[worst],
+            }
             if not ok:
-                failures.append(f"Omega_H={h}: {b.key} {v:.3g} vs bound {b.bound(base[b.key]):.3g}")
+                failures.append(
+                    f"Omega_H={h}: {b.key} {v:.3g} vs bound {bound:.3g} "
+                    f"(seeds outside: {per[str(h)][b.key]['seeds_outside']} of {len(values)}; "
+                    f"worst: seed {m.seeds[worst]}, {values[worst]:.3g})"
+                )
     rule = "; ".join(_bound_text(b) for b in th.kept)
     return {
         "pass": not failures,

@@ -172,6 +172,25 @@ def test_baseline_kept_fails_on_crashes_and_lost_return() -> None:
     assert c["per_omega"]["1.0"]["env_return_mean"]["bound"] == pytest.approx(0.8 * 240.0)
 
 
+def test_baseline_kept_names_the_worst_seed_and_how_many_are_outside() -> None:
+    m = lunar()
+    # one seed collapses (crash 0.5), the other two keep pi_beta's 0.03: the mean 0.187 fails
+    one = [ev(85.0), ev(85.0, crash_mean=0.5), ev(85.0)]
+    c = run_check("baseline_kept", lunar({**m.evaluate, 1.0: one}))
+    crash = c["per_omega"]["1.0"]["crash_mean"]
+    assert crash["per_seed"] == {"0": 0.03, "1": 0.5, "2": 0.03}
+    assert crash["seeds_outside"] == 1 and crash["worst_seed"] == 1
+    assert c["failures"] == [
+        "Omega_H=1.0: crash_mean 0.187 vs bound 0.1 (seeds outside: 1 of 3; worst: seed 1, 0.5)"
+    ]
+    # a "min" bound's worst seed is its lowest: env return 150 at seed 2 only (mean 210 passes)
+    low = [ev(85.0, env_return_mean=240.0), ev(85.0), ev(85.0, env_return_mean=150.0)]
+    ret = run_check("baseline_kept", lunar({**m.evaluate, 1.0: low}))["per_omega"]["1.0"]
+    assert ret["env_return_mean"]["ok"] is True
+    assert ret["env_return_mean"]["worst_seed"] == 2
+    assert ret["env_return_mean"]["seeds_outside"] == 1
+
+
 def test_baseline_kept_social_nav_collisions_against_pi_beta() -> None:
     evs = {h: [ev(0.4, collision_mean=0.09) for _ in range(2)] for h in (0.0, 1.0)}
     c = run_check("baseline_kept", lunar(evs, task="social_nav", seeds=(0, 1)))

@@ -167,6 +167,24 @@ def test_checks_json_and_summaries(tree: Path) -> None:
     assert summary == {"pi_beta": 50.5, "wH0.0": 50.5, "wH1.0": 80.5}
     metrics = json.loads((tree / "reports/metrics/report.json").read_text())
     assert metrics["inputs_missing"] >= 1 and metrics["checks_undecided"] >= 2
+    assert metrics["sweep_items_drifted"] == 0  # no sweep curve in the tree: none decided
+
+
+def test_the_drift_table_flags_a_policy_whose_return_fell_while_it_trained(tree: Path) -> None:
+    rows = "".join(f"{100 * i}\t{150 if i < 20 else 150 - 2 * i}\t10\n" for i in range(50))
+    flat = "".join(f"{100 * i}\t150\t10\n" for i in range(50))
+    for item, body in (("lunar-1.0-0", rows), ("lunar-1.0-1", flat), ("lunar-0.0-0", flat)):
+        p = Path(f"reports/plots/sweep/{item}.tsv")
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("step\tenv_return\tmetric\n" + body)
+    assert _run_stage(tree).exit_code == 0
+    html = (tree / "reports/index.html").read_text()
+    assert html.count("Baseline objective while each Ω policy trained") == 2
+    # lunar seed 0 at Omega_H = 1: last 20 episodes average 150 - 2 * 39.5 = 71 of 150
+    assert '<span class="fail">71.0 / 150.0 (0.47)</span>' in html
+    assert "150.0 / 150.0 (1.00)" in html and "1 item(s) drifted" in html
+    metrics = json.loads((tree / "reports/metrics/report.json").read_text())
+    assert metrics["sweep_items_drifted"] == 1
 
 
 def test_dvc_metrics_show_of_the_summaries_fits_80_columns(tree: Path, tmp_path: Path) -> None:

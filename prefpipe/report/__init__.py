@@ -19,6 +19,7 @@ import jinja2
 from prefpipe.checks import run_checks
 from prefpipe.config import Params
 from prefpipe.io import atomic_path
+from prefpipe.report.drift import training_drift
 from prefpipe.report.footer import footer, timings
 from prefpipe.report.inputs import (
     ReportPaths,
@@ -154,6 +155,7 @@ def _task_context(
         ),
         "media": _media(params, paths, inp.task, list(inp.omegas)),
         "queries": _queries(params, inp, spec, metric_label),
+        "drift": training_drift(inp.seeds, inp.sweep_curves, spec.window, spec.keep),
         "seeds": list(inp.seeds),
         "per_seed": inp.per_seed,
         "ztest": inp.per_task["ztest"],
@@ -205,6 +207,7 @@ def build_report(
         "checks_failed": sum(v is False for v in verdicts),
         "checks_undecided": sum(v is None for v in verdicts),
         "inputs_missing": sum(len(i.missing) for i in inputs),
+        "sweep_items_drifted": sum(t["drift"]["drifted"] for t in tasks),
         "total_stage_seconds": time["total_seconds"],
     }
     summaries = {
