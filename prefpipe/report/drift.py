@@ -3,11 +3,12 @@
 A sweep policy starts as pi_beta; if its env return falls while it trains, it is trading the
 baseline objective away (or exploiting the learned reward) before any evaluation says so. For
 each sweep item this compares the mean env return of its last ``window`` training episodes
-with that of its first ``window`` (pi_beta's own stochastic episodes: the actor has not moved
-yet). An item is flagged when the last mean is below ``keep`` of the first, written as for
-:class:`prefpipe.checks.Bound`'s ``min_ratio`` (first - (1 - keep) |first|) so that a negative
-start still asks for "not much worse". ``window`` and ``keep`` are the report's
-``queries_window`` and ``queries_keep``.
+with that of its first ``window``: pi_beta's own sampled episodes when they end inside
+``sweep.critic_warmup_steps`` (49,152 steps in params.yaml: 48 or more episodes on every task,
+measured), where only the critic learns. An item is flagged when the last mean is below
+``keep`` of the first, written as for :class:`prefpipe.checks.Bound`'s ``min_ratio`` (first -
+(1 - keep) |first|) so that a negative start still asks for "not much worse". ``window`` and
+``keep`` are the report's ``queries_window`` and ``queries_keep``.
 
 Measured on LunarLander seeds 5-9 (reports/lunar-fresh's curves, window 20, keep 0.8): it flags
 the two policies whose deterministic evaluation crashed in 66% and 74% of episodes (last/first
