@@ -168,6 +168,23 @@ def test_checks_json_and_summaries(tree: Path) -> None:
     metrics = json.loads((tree / "reports/metrics/report.json").read_text())
     assert metrics["inputs_missing"] >= 1 and metrics["checks_undecided"] >= 2
     assert metrics["sweep_items_drifted"] == 0  # no sweep curve in the tree: none decided
+    assert metrics["audit_warnings"] == 0  # the tree's audit keys have no live_reward
+
+
+def test_the_audit_warns_of_a_failure_ending_that_pays_as_much_as_living(tree: Path) -> None:
+    audit = {"audit_human_live_reward": 0.04, "audit_human_absorbing_success": 0.2}
+    audit |= {"audit_beta_live_reward": 0.05, "audit_beta_absorbing_crash": -0.3}
+    bad = audit | {"audit_human_absorbing_crash": 0.31}  # above living: a warning
+    fine = audit | {"audit_human_absorbing_crash": -0.2}
+    for seed, a in ((0, bad), (1, fine)):
+        _write(Path(f"reports/metrics/fit_reward/lunar-{seed}.json"), {"queries": 300, **a})
+    assert _run_stage(tree).exit_code == 0
+    html = (tree / "reports/index.html").read_text()
+    assert html.count("a failure ending pays as much as living on") == 1
+    assert "seed 0: R^_H pays +0.310 per step after a crash, at or above its +0.040" in html
+    assert "seed 1:" not in html.split("a failure ending pays")[1].split("</p>")[0]
+    metrics = json.loads((tree / "reports/metrics/report.json").read_text())
+    assert metrics["audit_warnings"] == 1
 
 
 def test_the_drift_table_flags_a_policy_whose_return_fell_while_it_trained(tree: Path) -> None:

@@ -208,6 +208,7 @@ def build_report(
         "checks_undecided": sum(v is None for v in verdicts),
         "inputs_missing": sum(len(i.missing) for i in inputs),
         "sweep_items_drifted": sum(t["drift"]["drifted"] for t in tasks),
+        "audit_warnings": sum(len(a["warnings"]) for t in tasks for a in t["audit"].values()),
         "total_stage_seconds": time["total_seconds"],
     }
     summaries = {

@@ -7,7 +7,7 @@ paper's value where the paper has one. A cell whose items have not run says so.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -227,8 +227,41 @@ def _policy_rows(
     return rows
 
 
+FAILURE_ENDINGS = ("crash", "collision")
+"""Endings of :data:`prefpipe.audit.ENDINGS` that the baseline objective counts as failures
+(Hopper's fall is its ``crash``); ``success`` is not one."""
+AUDITED = {"beta": "R^_beta", "human": "R^_H"}
+"""The audit's key prefixes (``audit_<name>_...``) and the learned reward each stands for."""
+
+
+def audit_warnings(flat: Mapping[str, Any], seed: int) -> list[str]:
+    """One line per learned reward and failure ending whose absorbing value is at or above the
+    reward's mean on real steps: in the fixed-horizon view PPO trains in, each step left after
+    such an ending pays at least what living on pays, so the reward does not teach avoiding it.
+
+    Measured (reports/lunar-fresh, LunarLander seeds 5-9): R^_H's crash value was above living
+    at seeds 6 and 9 only (+0.31 vs +0.04, +0.24 vs +0.07), the two seeds whose sweep policies
+    collapsed (74% and 66% crashes at one Omega each); at seeds 5, 7, 8 it was 0.2-0.5 below.
+    It is a warning, not a forecast: at social navigation's seed 0 (the default run) R^_H's
+    collision value (-0.031) is above its living mean (-0.097, the time penalty), and the sweep
+    policies collide in 2-4% of episodes (pi_beta 0%), inside check 3's bound.
+    """
+    out = []
+    for name, label in AUDITED.items():
+        live = flat.get(f"audit_{name}_live_reward")
+        for kind in FAILURE_ENDINGS:
+            value = flat.get(f"audit_{name}_absorbing_{kind}")
+            if isinstance(live, int | float) and isinstance(value, int | float) and value >= live:
+                out.append(
+                    f"seed {seed}: {label} pays {value:+.3f} per step after a {kind}, "
+                    f"at or above its {live:+.3f} while living"
+                )
+    return out
+
+
 def audit(inp: TaskInputs) -> dict[str, Any]:
-    """The ``audit_*`` keys of fit_reward and train_baseline per seed, whatever they hold."""
+    """The ``audit_*`` keys of fit_reward and train_baseline per seed, whatever they hold, and
+    :func:`audit_warnings` per stage."""
     out: dict[str, Any] = {}
     for stage in ("train_baseline", "fit_reward"):
         per_seed = inp.per_seed[stage]
@@ -240,6 +273,12 @@ def audit(inp: TaskInputs) -> dict[str, Any]:
             "rows": [
                 {"key": k, "cells": ["not run" if f is None else f.get(k, "—") for f in flat]}
                 for k in keys
+            ],
+            "warnings": [
+                w
+                for s, f in zip(inp.seeds, flat, strict=True)
+                if f is not None
+                for w in audit_warnings(f, s)
             ],
         }
     return out
