@@ -286,18 +286,19 @@ def check_baseline_kept(m: TaskMetrics) -> Check:
             worst = (max if b.kind.startswith("max") else min)(
                 range(len(values)), key=lambda i: values[i]
             )
+            outside = sum(not b.ok(x, base[b.key]) for x in values)
             per[str(h)][b.key] = {
                 "value": v,
                 "bound": bound,
                 "ok": ok,
                 "per_seed": dict(zip((str(s) for s in m.seeds), values, strict=True)),
-                "seeds_outside": sum(not b.ok(x, base[b.key]) for x in values),
+                "seeds_outside": outside,
                 "worst_seed": m.seeds[worst],
             }
             if not ok:
                 failures.append(
                     f"Omega_H={h}: {b.key} {v:.3g} vs bound {bound:.3g} "
-                    f"(seeds outside: {per[str(h)][b.key]['seeds_outside']} of {len(values)}; "
+                    f"(seeds outside: {outside} of {len(values)}; "
                     f"worst: seed {m.seeds[worst]}, {values[worst]:.3g})"
                 )
     rule = "; ".join(_bound_text(b) for b in th.kept)

@@ -6,8 +6,8 @@ each sweep item this compares the mean env return of its last ``window`` trainin
 with that of its first ``window``: pi_beta's own sampled episodes when they end inside
 ``sweep.critic_warmup_steps`` (49,152 steps in params.yaml: 48 or more episodes on every task,
 measured), where only the critic learns. An item is flagged when the last mean is below
-``keep`` of the first, written as for :class:`prefpipe.checks.Bound`'s ``min_ratio`` (first -
-(1 - keep) |first|) so that a negative start still asks for "not much worse". ``window`` and
+``keep`` of the first: :class:`prefpipe.checks.Bound`'s ``min_ratio`` (first - (1 - keep)
+|first|), so that a negative start still asks for "not much worse". ``window`` and
 ``keep`` are the report's ``queries_window`` and ``queries_keep``.
 
 Measured on LunarLander seeds 5-9 (reports/lunar-fresh's curves, window 20, keep 0.8): it flags
@@ -24,6 +24,8 @@ from typing import Any
 
 import pandas as pd
 
+from prefpipe.checks import Bound
+
 
 def drift_cell(curve: pd.DataFrame | None, window: int, keep: float) -> dict[str, Any]:
     """One item's first and last mean env return, their ratio and whether it kept ``keep``."""
@@ -33,13 +35,13 @@ def drift_cell(curve: pd.DataFrame | None, window: int, keep: float) -> dict[str
         return {"status": "short", "episodes": len(curve)}
     ret = curve["env_return"].to_numpy(dtype=float)
     first, last = float(ret[:window].mean()), float(ret[-window:].mean())
-    floor = first - (1 - keep) * abs(first)
+    kept = Bound("env_return", "min_ratio", keep)
     return {
-        "status": "ok" if last >= floor else "drifted",
+        "status": "ok" if kept.ok(last, first) else "drifted",
         "first": first,
         "last": last,
         "ratio": last / first if first > 0 else None,
-        "floor": floor,
+        "floor": kept.bound(first),
     }
 
 
