@@ -28,6 +28,7 @@ COMMANDS = {
     "ztest": "ztest",
     "report": "report",
     "export-policy": "export_policy",
+    "pool": "pool",
     "repro": "repro",
     "repro-item": "repro",
 }

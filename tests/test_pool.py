@@ -1,0 +1,132 @@
+"""`prefpipe pool`: seeds of several runs as one result set, checked and reported."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from prefpipe.pool import PoolError, Source, pool
+from stages.cli import build
+
+ROOT = Path(__file__).resolve().parents[1]
+SET = ROOT / "reports" / "seeds-hopper-social"  # a committed result set: 3 seeds, 2 tasks
+
+
+def _social_params(src: Path, dst: Path, **changes: object) -> Path:
+    p = yaml.safe_load((src / "params.yaml").read_text())
+    p["tasks"] = ["social_nav"]
+    for dotted, value in changes.items():
+        *path, last = dotted.split(".")
+        d = p
+        for k in path:
+            d = d[k]
+        d[last] = value
+    dst.write_text(yaml.safe_dump(p, sort_keys=False))
+    return dst
+
+
+@pytest.fixture
+def two_runs(tmp_path: Path) -> tuple[Path, Path]:
+    """The committed set twice, as if seeds 0-1 and seed 2 had run in two places."""
+    a, b = tmp_path / "run_a", tmp_path / "run_b"
+    for d in (a, b):
+        shutil.copytree(SET, d, ignore=shutil.ignore_patterns("index.html"))
+    return a, b
+
+
+def test_pooled_seeds_give_the_checks_of_one_run(two_runs, tmp_path: Path) -> None:
+    a, b = two_runs
+    params = _social_params(SET, tmp_path / "params.yaml")
+    out = tmp_path / "pooled"
+    m = pool(params, [Source(a, (0, 1)), Source(b, (2,))], out)
+    got = json.loads((out / "metrics" / "checks.json").read_text())
+    want = json.loads((SET / "metrics" / "checks.json").read_text())["social_nav"]
+    assert got == {"social_nav": want}
+    prov = json.loads((out / "metrics" / "pool.json").read_text())
+    assert [(s["dir"], s["seeds"]) for s in prov["sources"]] == [(str(a), [0, 1]), (str(b), [2])]
+    assert m["files_copied"] == prov["files_copied"] > 0
+    # Only the pooled task's items, and the report names nothing missing but the media.
+    assert not list(out.glob("metrics/*/hopper-*"))
+    html = (out / "index.html").read_text()
+    assert "social_nav" in html and str(tmp_path) not in html
+
+
+def test_a_source_that_ran_other_params_is_refused(two_runs, tmp_path: Path) -> None:
+    a, b = two_runs
+    _social_params(b, b / "params.yaml", **{"sweep.standardize": False})
+    params = _social_params(SET, tmp_path / "params.yaml")
+    with pytest.raises(PoolError, match=r"run_b/params.yaml: sweep.standardize = False"):
+        pool(params, [Source(a, (0, 1)), Source(b, (2,))], tmp_path / "pooled")
+    assert not (tmp_path / "pooled").exists()
+    # Another task's params may differ: hopper is not pooled.
+    _social_params(SET, b / "params.yaml", **{"task.hopper.preference_weight": 20.0})
+    pool(params, [Source(a, (0, 1)), Source(b, (2,))], tmp_path / "pooled")
+
+
+@pytest.mark.parametrize(
+    ("sources", "message"),
+    [
+        ([("a", (0, 1)), ("b", (1, 2))], r"seed 1 is given by both .*run_a and .*run_b"),
+        ([("a", (0,)), ("b", (2,))], r"the sources give \[0, 2\] \(missing \[1\], extra \[\]\)"),
+        ([("a", (0, 1)), ("b", (2, 7))], r"run_b/params.yaml: seeds \[0, 1, 2\] do not hold 7"),
+    ],
+)
+def test_seeds_must_come_from_one_source_each(two_runs, tmp_path, sources, message) -> None:
+    a, b = two_runs
+    dirs = {"a": a, "b": b}
+    params = _social_params(SET, tmp_path / "params.yaml")
+    with pytest.raises(PoolError, match=message):
+        pool(params, [Source(dirs[k], s) for k, s in sources], tmp_path / "pooled")
+
+
+def test_a_missing_item_leaves_the_existing_set_as_it_was(two_runs, tmp_path: Path) -> None:
+    a, b = two_runs
+    params = _social_params(SET, tmp_path / "params.yaml")
+    out = tmp_path / "pooled"
+    pool(params, [Source(a, (0, 1)), Source(b, (2,))], out)
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    (b / "metrics" / "evaluate" / "social_nav-1.0-2.json").unlink()
+    with pytest.raises(PoolError, match=r"exists \(pass --replace"):
+        pool(params, [Source(a, (0, 1)), Source(b, (2,))], out)
+    with pytest.raises(PoolError, match=r"1 item files not found: .*social_nav-1.0-2.json"):
+        pool(params, [Source(a, (0, 1)), Source(b, (2,))], out, replace=True)
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_the_cli_gives_one_error_for_a_bad_source(tmp_path: Path) -> None:
+    params = _social_params(SET, tmp_path / "params.yaml")
+    for spec, message in [
+        ("reports/x", "want DIR=SEEDS"),
+        (f"{SET}=0,one", "seeds '0,one' are not integers"),
+        (f"{SET}=0,0", "a seed is listed twice"),
+        (f"{tmp_path / 'x' / 'nowhere'}=0", "no params.yaml in it or in its parent"),
+    ]:
+        args = ["pool", str(tmp_path / "o"), "--source", spec, "--params", str(params)]
+        r = CliRunner().invoke(build(["pool"]), args)
+        assert r.exit_code == 2, r.output
+        assert message in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_cli_composes_the_sets_params_from_a_profile(tmp_path, monkeypatch) -> None:
+    # A checkout whose params.yaml is what the set ran, with a profile of one seed less.
+    shutil.copyfile(SET / "params.yaml", tmp_path / "params.yaml")
+    (tmp_path / "profiles").mkdir()
+    (tmp_path / "profiles" / "two.yaml").write_text("profile: two\nseeds: [0, 2]\n")
+    monkeypatch.chdir(tmp_path)
+    args = ["pool", "out", "--profile", "two", "--source", f"{SET}=0,2"]
+    r = CliRunner().invoke(build(["pool"]), args)
+    assert r.exit_code == 0, r.output
+    report = json.loads((tmp_path / "out" / "metrics" / "report.json").read_text())
+    assert report["inputs_missing"] == 0
+    assert yaml.safe_load((tmp_path / "out" / "params.yaml").read_text())["seeds"] == [0, 2]
+    prov = json.loads((tmp_path / "out" / "metrics" / "pool.json").read_text())
+    assert prov["params"] == "profiles/two.yaml over params.yaml"
+    r = CliRunner().invoke(build(["pool"]), ["pool", "o2", "--profile", "nope", "--source", "x=0"])
+    assert r.exit_code == 2 and "--profile nope: no profiles/nope.yaml" in r.output
