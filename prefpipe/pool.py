@@ -3,9 +3,9 @@
 DVC's cache stays on the machine that ran a stage, and one session runs a few seeds: five
 seeds of a task may come from two runs, on two machines. A *result set* is a folder:
 ``params.yaml``, ``metrics/<stage>/<item>.json``, ``plots/<stage>/<item>.tsv``, optionally
-``media/<stage>/<item>.{png,mp4}``, and the report built from them (``index.html``,
-``metrics/checks.json``, ``report.json``, ``queries.json``, ``summary/``). A run's own
-``reports/`` folder has the same layout, so it can be a source too.
+the first seed's ``media/<stage>/<item>.{png,mp4}`` (those the report shows), and the report
+built from them (``index.html``, ``metrics/checks.json``, ``report.json``, ``queries.json``,
+``summary/``). A run's own ``reports/`` folder has the same layout, so it can be a source too.
 
 :func:`pool` copies each seed's items from the one source that ran it, after checking that
 every source ran the same params as the result set: all keys but ``profile``, ``seeds``,
@@ -133,10 +133,11 @@ def _item_files(params: Params, task: str, seed: int) -> Iterator[tuple[str, boo
         for stage in OMEGA_STAGES:
             yield f"metrics/{stage}/{item}.json", True
         yield f"plots/sweep/{item}.tsv", True
+    if seed == params.seeds[0]:  # the media the report shows: the first seed's, top Omega_H
+        top = omega_item(task, max(omega_humans(params)), seed)
         for ext in ("png", "mp4"):
-            yield f"media/evaluate/{item}.{ext}", False
-    for ext in ("png", "mp4"):
-        yield f"media/evaluate_baseline/{seed_item(task, seed)}.{ext}", False
+            yield f"media/evaluate/{top}.{ext}", False
+            yield f"media/evaluate_baseline/{seed_item(task, seed)}.{ext}", False
 
 
 def plan(params: Params, sources: Sequence[Source], out: Path) -> list[_Copy]:

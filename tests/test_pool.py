@@ -130,3 +130,24 @@ def test_the_cli_composes_the_sets_params_from_a_profile(tmp_path, monkeypatch) 
     assert prov["params"] == "profiles/two.yaml over params.yaml"
     r = CliRunner().invoke(build(["pool"]), ["pool", "o2", "--profile", "nope", "--source", "x=0"])
     assert r.exit_code == 2 and "--profile nope: no profiles/nope.yaml" in r.output
+
+
+def test_only_the_media_the_report_shows_are_copied(two_runs, tmp_path: Path) -> None:
+    a, b = two_runs
+    for d, seeds in ((a, (0, 1)), (b, (2,))):
+        for s in seeds:
+            for item in (
+                f"evaluate/social_nav-1.0-{s}",
+                f"evaluate/social_nav-0.5-{s}",
+                f"evaluate_baseline/social_nav-{s}",
+            ):
+                f = d / "media" / f"{item}.png"
+                f.parent.mkdir(parents=True, exist_ok=True)
+                f.write_bytes(b"\x89PNG fake")
+    out = tmp_path / "pooled"
+    pool(_social_params(SET, tmp_path / "params.yaml"), [Source(a, (0, 1)), Source(b, (2,))], out)
+    got = sorted(str(p.relative_to(out)) for p in (out / "media").rglob("*.png"))
+    assert got == [
+        "media/evaluate/social_nav-1.0-0.png",
+        "media/evaluate_baseline/social_nav-0.png",
+    ]
