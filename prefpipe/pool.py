@@ -43,6 +43,8 @@ from prefpipe.report.inputs import (
 
 IGNORED_KEYS = ("profile", "seeds", "tasks", "report", "human.seed")
 """Params keys in which a source may differ from the result set (dotted, or a section)."""
+MANAGED = ("params.yaml", "index.html")
+"""Top-level files of a result set that :func:`pool` writes; others (RUN.md) survive --replace."""
 POOL_FILE = "metrics/pool.json"
 """In a result set: which source gave which seeds (written by :func:`pool`)."""
 
@@ -229,6 +231,10 @@ def pool(
             "files_copied": copied,
         }
         write_json(provenance, tmp / POOL_FILE)
+        if out.is_dir():  # keep what people wrote beside the set (RUN.md, notes)
+            for f in out.iterdir():
+                if f.is_file() and f.name not in MANAGED:
+                    shutil.copy2(f, tmp / f.name)
         with contextlib.chdir(tmp):  # the report names its inputs relative to the result set
             metrics = _build(params)
     return {**metrics, **provenance}

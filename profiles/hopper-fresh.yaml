@@ -3,6 +3,7 @@
 # docs/experiments/hopper-weight-2026-12-21.md) and the default params otherwise: the
 # out-of-sample test of that weight (docs/experiments/hopper-fresh-2026-12-22.md). Compose it
 # into a copy's params.yaml and run `prefpipe repro --jobs 2`, or `make repro PROFILE=hopper-fresh`.
+# Committed results: reports/hopper-fresh/ (its RUN.md says how they were run).
 profile: hopper-fresh
 tasks: [hopper]
 seeds: [5, 6, 7, 8, 9]

@@ -89,6 +89,7 @@ def test_a_missing_item_leaves_the_existing_set_as_it_was(two_runs, tmp_path: Pa
     params = _social_params(SET, tmp_path / "params.yaml")
     out = tmp_path / "pooled"
     pool(params, [Source(a, (0, 1)), Source(b, (2,))], out)
+    (out / "RUN.md").write_text("how it ran")
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     (b / "metrics" / "evaluate" / "social_nav-1.0-2.json").unlink()
     with pytest.raises(PoolError, match=r"exists \(pass --replace"):
@@ -151,3 +152,15 @@ def test_only_the_media_the_report_shows_are_copied(two_runs, tmp_path: Path) ->
         "media/evaluate/social_nav-1.0-0.png",
         "media/evaluate_baseline/social_nav-0.png",
     ]
+
+
+def test_replace_keeps_the_notes_beside_the_set(two_runs, tmp_path: Path) -> None:
+    a, b = two_runs
+    params = _social_params(SET, tmp_path / "params.yaml")
+    out = tmp_path / "pooled"
+    pool(params, [Source(a, (0, 1)), Source(b, (2,))], out)
+    (out / "RUN.md").write_text("how it ran")
+    (out / "metrics" / "stale.json").write_text("{}")  # inside the managed folders: rebuilt
+    pool(params, [Source(a, (0, 1)), Source(b, (2,))], out, replace=True)
+    assert (out / "RUN.md").read_text() == "how it ran"
+    assert not (out / "metrics" / "stale.json").exists()
