@@ -118,7 +118,8 @@ def check_same_params(target: Params, source: Params, source_path: Path) -> None
 @dataclass(frozen=True)
 class _Copy:
     src: Path
-    dst: Path
+    rel: str
+    """Where it goes, relative to the result set."""
     required: bool
 
 
@@ -142,8 +143,8 @@ def _item_files(params: Params, task: str, seed: int) -> Iterator[tuple[str, boo
             yield f"media/evaluate_baseline/{seed_item(task, seed)}.{ext}", False
 
 
-def plan(params: Params, sources: Sequence[Source], out: Path) -> list[_Copy]:
-    """Checks the sources against ``params`` and lists the files to copy into ``out``."""
+def plan(params: Params, sources: Sequence[Source]) -> list[_Copy]:
+    """Checks the sources against ``params`` and lists the files to copy into the set."""
     owner: dict[int, Source] = {}
     for src in sources:
         sp = src.params_path
@@ -166,7 +167,7 @@ def plan(params: Params, sources: Sequence[Source], out: Path) -> list[_Copy]:
             f" (missing {sorted(want - set(owner))}, extra {sorted(set(owner) - want)})"
         )
     copies = [
-        _Copy(owner[s].root / rel, out / rel, required)
+        _Copy(owner[s].root / rel, rel, required)
         for t in params.tasks
         for s in params.seeds
         for rel, required in _item_files(params, t, s)
@@ -181,7 +182,7 @@ def plan(params: Params, sources: Sequence[Source], out: Path) -> list[_Copy]:
             f"Z-test) of seed {params.human.seed} are not in it"
         )
     copies += [
-        _Copy(human.root / f"metrics/{st}/{t}.json", out / f"metrics/{st}/{t}.json", False)
+        _Copy(human.root / f"metrics/{st}/{t}.json", f"metrics/{st}/{t}.json", False)
         for t in params.tasks
         for st in TASK_STAGES
     ]
@@ -210,14 +211,14 @@ def pool(
         raise PoolError(f"{out}: exists (pass --replace to rebuild it)")
     if out.exists() and not out.is_dir():
         raise PoolError(f"{out}: exists and is not a folder")
-    copies = plan(params, sources, out.resolve())
+    copies = plan(params, sources)
     with atomic_path(out) as tmp:  # replaces out in one rename, only once all is written
         tmp.mkdir()
         shutil.copyfile(params_path, tmp / "params.yaml")
         copied = 0
         for c in copies:
             if c.src.is_file():
-                dst = tmp / c.dst.relative_to(out.resolve())
+                dst = tmp / c.rel
                 dst.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(c.src, dst)
                 copied += 1
