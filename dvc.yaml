@@ -45,7 +45,6 @@ stages:
     params:
       - baseline
       - queries.end_fraction  # the online and refit queries' draw (not n_queries, rounds, seed)
-      - queries.tail_fraction
       - queries.pairing
       - queries.episode_uniform
       - reward_model
@@ -384,6 +383,7 @@ stages:
       - queries.episode_uniform
       - audit
       - task.${item.task}.ppo
+      - task.${item.task}.baseline_reward
       - task.${item.task}.segment_length
       - task.${item.task}.preference_weight
       - task.${item.task}.env_kwargs
@@ -650,7 +650,6 @@ stages:
       - scratch
       - reward_model
       - queries.end_fraction  # the online and refit queries' draw (not n_queries, rounds, seed)
-      - queries.tail_fraction
       - queries.pairing
       - queries.episode_uniform
       - label

@@ -76,12 +76,15 @@ task:
     absorbing_cap: false
     sweep_online: {}         # keys of sweep.online this task's sweep sets otherwise
 baseline:
-  # task.<name>.baseline_reward: env: PPO on the env reward, R^_beta fitted on the side from a
-  # 0%-error oracle (fast). estimated: PPO on R^_beta learned online (the paper's choice for
-  # lunar and hopper; see profiles/paper.yaml).
+  # task.<name>.baseline_reward: env: plain PPO on the env reward (these keys unused; fit_reward
+  # fits R^_beta from a 0%-error oracle for the audit). estimated: PPO on R^_beta learned online
+  # (the paper's choice for lunar and hopper; see profiles/paper.yaml).
   initial_queries: 200
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1000,
            selection: uniform, candidates: 1, deterministic_share: 0.0}
+  # tail windows (as queries.tail_fraction) in these queries: 0.2 taught LunarLander's R^_beta,
+  # from the random policy's wrecks, that a crash beats flying (reports/estimated-tail/)
+  tail_fraction: 0.0
 # The paper's Q3: preference RL from a random policy on R_H alone (Christiano et al. 2017): PPO
 # on R^_H, learned online from the teacher label.teacher, for task.<name>.baseline_steps (pi_beta's
 # budget); no pi_beta, no R^_beta. tasks: which tasks get such a run (each run seed); [] none.
@@ -90,6 +93,7 @@ scratch:
   initial_queries: 100
   online: {enabled: true, queries_per_update: 50, update_every_steps: 25000, max_queries: 1400,
            selection: uniform, candidates: 1, deterministic_share: 0.0}
+  tail_fraction: 0.0
 reward_model:
   hidden: [256, 256, 256]
   ensemble_size: 3
@@ -100,7 +104,7 @@ reward_model:
   weight_decay: 1.0e-5
   val_fraction: 0.2
   noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
-  beta_refit_queries: 600   # fit_reward: refit R^_beta on this many queries of the rollouts
+  beta_refit_queries: 600   # fit_reward: (re)fit R^_beta on this many queries of the rollouts
   seed: 0
   bfloat16: false           # true: PPO's relabelling in bfloat16 (faster with AMX; other numbers)
 # 60 episodes of pi_beta as it is, 60 with action noise 1.0 (they also crash and fall), so the
@@ -108,8 +112,10 @@ reward_model:
 rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0, 1.0]}
 # 20% of segments hold an episode's end; the two segments of a pair start at the same step of
 # their episodes; every episode is drawn equally often (also for online queries). tail_fraction:
-# that share of queries pits an ended episode's final state, held still, against a live window.
-queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.2, tail_fraction: 0.0,
+# that share of queries pits an ended episode's final state, held still, against a live window
+# (R^_H's queries, the sweep's online ones, R^_beta's refit; 0.2 raised LunarLander's and
+# Hopper's Omega_H = 1 metric and cut Hopper's falls there: docs/experiments/tail-sweep-2026-12-22.md).
+queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.2, tail_fraction: 0.2,
           pairing: same_time, episode_uniform: true}
 # Simulated teachers (B-Pref, Lee et al. 2021) on R_H; who labels is per task (label_source).
 # beta: P(a) = sigmoid(beta (R(a) - R(b))), null = rational; gamma: myopic weight gamma^(H-1-k);

@@ -144,6 +144,12 @@ class BaselineConfig(Section):
     initial_queries: Annotated[int, GE1]
     """Queries labelled on the random initial policy's rollouts before the first PPO update."""
     online: OnlineConfig
+    tail_fraction: Annotated[Float, UNIT_CO]
+    """Share of this run's queries (initial and online) that pit a terminated episode's tail
+    window against a live window at the same step (:mod:`prefpipe.pairs`); ``queries.
+    tail_fraction`` is the same for the queries cut from pi_beta's rollouts. Kept apart because
+    from a random policy it taught LunarLander's R^_beta that a wreck beats flying
+    (docs/experiments/estimated-tail-2026-12-22.md)."""
 
     @model_validator(mode="after")
     def _queries_fit_the_cap(self) -> Self:
@@ -176,7 +182,9 @@ class RewardModelConfig(Section):
     noise_prob: Annotated[Float, UNIT_CO]
     """Chance that an answer is uniformly random, in the Bradley-Terry likelihood."""
     beta_refit_queries: Annotated[int, GE0]
-    """fit_reward refits R^_beta on this many error-free queries of the rollouts (0: none)."""
+    """fit_reward refits R^_beta on this many error-free queries of the rollouts (0: none). With
+    ``task.<name>.baseline_reward: env`` train_baseline fits no R^_beta, and fit_reward fits it
+    from scratch on these queries (then at least 1)."""
     seed: int
     bfloat16: bool
     """Relabel PPO's rollouts (train_baseline on R^_beta, sweep, scratch) with the ensemble's
@@ -212,8 +220,10 @@ class QueriesConfig(Section):
     query the pipeline cuts, online ones included)."""
     tail_fraction: Annotated[Float, UNIT_CO]
     """Share of queries that pit a terminated episode's tail window (wholly absorbing) against a
-    window with real steps at the same step (:mod:`prefpipe.pairs`; every query the pipeline
-    cuts, online ones included). 0 draws exactly the queries of a pipeline without it."""
+    window with real steps at the same step (:mod:`prefpipe.pairs`): the queries cut from
+    pi_beta's rollouts (make_queries, fit_reward's R^_beta) and the sweep's online ones; runs from
+    a random policy have their own (``baseline.tail_fraction``, ``scratch.tail_fraction``).
+    0 draws exactly the queries of a pipeline without it."""
     pairing: Literal["uniform", "same_time"]
     """``same_time``: the second segment of a query starts at the same step as the first."""
     episode_uniform: bool
@@ -407,6 +417,11 @@ class Params(Section):
         check(len(set(humans)) == len(humans), "omegas", humans, why)
         why = f"must be one of seeds ({seeds}): people label that seed's queries"
         check(self.human.seed in seeds, "human.seed", self.human.seed, why)
+        for name in self.tasks:
+            if self.task[name].baseline_reward == "env":
+                why = f"must be >= 1: task.{name}.baseline_reward env fits R^_beta in fit_reward"
+                n = self.reward_model.beta_refit_queries
+                check(n >= 1, "reward_model.beta_refit_queries", n, why)
         for name, cfg in self.task.items():
             try:
                 _overlay(self.sweep.online, cfg.sweep_online)

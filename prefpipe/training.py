@@ -296,15 +296,13 @@ def train_with_preferences(
     online: OnlineConfig,
     rng: np.random.Generator,
     progress: Callable[[str], None] = print,
-    refit: bool = True,
     probe: Callable[[int], Rollouts] | None = None,
 ) -> dict[str, float]:
     """Trains ``model`` for ``total_steps``, refitting ``learner`` online if it is given.
 
     Every ``online.update_every_steps`` steps, ``online.queries_per_update`` new queries are cut
     from the latest finished episodes, labelled by the learner's source and the reward model is
-    warm-start refitted (unless ``refit`` is False: then queries are only collected, for a fit
-    after training), until ``online.max_queries`` queries exist. ``online.deterministic_share``
+    warm-start refitted, until ``online.max_queries`` queries exist. ``online.deterministic_share``
     of each update's queries are cut from ``probe(seed)`` instead: fresh episodes of the current
     policy (:func:`play_deterministic`), the env seed drawn from ``rng``; the time they take
     counts as fitting time.
@@ -356,9 +354,8 @@ def train_with_preferences(
             if n_new > n_det:
                 learner.query(rec.recent_rollouts(), n_new - n_det, rng)
             msg += f"  queries {learner.n_queries}"
-            if refit:
-                res = learner.fit(rng, learner.config.refit_epochs, normalize=False, step=done)
-                msg += f"  val_acc {res.val_accuracy:.2f}"
+            res = learner.fit(rng, learner.config.refit_epochs, normalize=False, step=done)
+            msg += f"  val_acc {res.val_accuracy:.2f}"
             t_fit += time.perf_counter() - t0
         progress(msg)
     return {"ppo_seconds": t_ppo, "fit_seconds": t_fit}

@@ -1,7 +1,7 @@
 # Check-5 screen (issue 9: "a competent pi_beta"; docs/experiments/estimated-tail-2026-12-22.md):
 # profiles/estimated-baseline.yaml with 20% of R^_beta's online queries pitting an ended
 # episode's tail window (its final state held still, every step absorbing) against a live window
-# of another episode at the same step (queries.tail_fraction; prefpipe.pairs), so that the fit
+# of another episode at the same step (baseline.tail_fraction; prefpipe.pairs), so that the fit
 # sees "ended here" against "still going" and not only next to the ending's own steps.
 # Only train_baseline and evaluate_baseline matter: compose it into a copy's params.yaml and run
 # `prefpipe repro --jobs 2 evaluate_baseline@lunar-{0,1,2} evaluate_baseline@hopper-{0,1,2}`.
@@ -11,4 +11,4 @@ seeds: [0, 1, 2]
 task:
   lunar: {baseline_reward: estimated}
   hopper: {baseline_reward: estimated}
-queries: {tail_fraction: 0.2}
+baseline: {tail_fraction: 0.2}

@@ -206,10 +206,21 @@ def test_unknown_key_is_refused_with_the_allowed_ones(path: tuple, allowed: str)
 def test_the_old_global_keys_are_gone(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["baseline"]["reward"] = "env"
-    _bad(d, r"baseline.reward: unknown key; expected one of initial_queries, online$")
+    want = r"baseline.reward: unknown key; expected one of initial_queries, online, tail_fraction$"
+    _bad(d, want)
     d = copy.deepcopy(smoke_dict)
     d["label"]["source"] = "oracle"
     _bad(d, r"label.source: unknown key; expected one of seed, teacher, teachers$")
+
+
+def test_env_baseline_needs_beta_refit_queries(smoke_dict: dict) -> None:
+    d = copy.deepcopy(smoke_dict)
+    d["reward_model"]["beta_refit_queries"] = 0
+    for name in d["tasks"]:
+        d["task"][name]["baseline_reward"] = "estimated"
+    params_from_dict(d, "params.yaml")  # R^_beta comes from train_baseline: 0 keeps it as it is
+    d["task"]["hopper"]["baseline_reward"] = "env"
+    _bad(d, r"reward_model.beta_refit_queries = 0: must be >= 1: task.hopper.baseline_reward env")
 
 
 def test_errors_are_one_line_with_key_value_and_why(smoke_dict: dict) -> None:

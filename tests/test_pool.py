@@ -20,6 +20,8 @@ SET = ROOT / "reports" / "seeds-hopper-social"  # a committed result set: 3 seed
 ADDED_SINCE_SET: dict[str, object] = {
     **{f"task.{t}.absorbing_cap": False for t in ("lunar", "social_nav", "hopper")},
     "queries.tail_fraction": 0.0,
+    "baseline.tail_fraction": 0.0,
+    "scratch.tail_fraction": 0.0,
 }
 
 

@@ -3,7 +3,6 @@ share (they differ in who answers the queries and on which schedule)."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -48,19 +47,16 @@ def train_from_scratch(
     schedule: BaselineConfig,
     source: Callable[[Rollouts], PreferenceSource],
     *,
-    learned: bool,
     progress: Callable[[str], None] = print,
 ) -> OnlineRun:
-    """PPO from a random policy for ``task.<name>.baseline_steps`` env steps, with a reward model
-    learned from preferences on the way.
+    """PPO from a random policy for ``task.<name>.baseline_steps`` env steps, on a reward model
+    learned from preferences on the way (Christiano et al. 2017).
 
     First ``schedule.initial_queries`` queries are cut from the random initial policy's
     episodes and answered by ``source(those episodes)`` (a teacher scales its thresholds by
-    their returns); then PPO and ``schedule.online`` queries alternate. ``learned``: PPO trains
-    on the reward model, fitted before the first update and refitted after each batch of
-    queries (Christiano et al. 2017). Otherwise PPO trains on the env reward and the model is
-    fitted once, on all the queries, at the end. ``seed`` seeds PPO, the envs (env i:
-    ``1000 * seed + i``), the reward model and the choice of queries.
+    their returns), and the model is fitted on them before the first PPO update; then PPO and
+    ``schedule.online`` queries alternate, each batch followed by a warm-start refit. ``seed``
+    seeds PPO, the envs (env i: ``1000 * seed + i``), the reward model and the choice of queries.
     """
     set_single_thread()
     task = get_task(task_name)
@@ -70,10 +66,8 @@ def train_from_scratch(
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
     model = make_ppo(venv, cfg.ppo, seed)
     seed_envs(venv, seed)
-    relabel = LearnedReward(reward, bfloat16=params.reward_model.bfloat16) if learned else None
-    model.reward_fn, model.recorder = relabel, rec
-    # Label segments of the initial (random) policy's episodes first; with ``learned`` fit the
-    # model on them before the first PPO update, then alternate PPO and refits.
+    model.reward_fn = LearnedReward(reward, bfloat16=params.reward_model.bfloat16)
+    model.recorder = rec
     collect_episodes(model, venv, rec, min_steps=schedule.initial_queries * cfg.segment_length)
     first = rec.recent_rollouts()
     learner = PreferenceLearner(
@@ -82,15 +76,14 @@ def train_from_scratch(
         params.reward_model,
         cfg.segment_length,
         end_fraction=params.queries.end_fraction,
-        tail_fraction=params.queries.tail_fraction,
+        tail_fraction=schedule.tail_fraction,
         pairing=params.queries.pairing,
         episode_uniform=params.queries.episode_uniform,
         candidates=schedule.online.candidates,
         selection=schedule.online.selection,
     )
     learner.query(first, schedule.initial_queries, rng)
-    if learned:
-        learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
+    learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
     rec.curve.clear()
     rec.num_steps = 0
     timing = train_with_preferences(
@@ -101,11 +94,27 @@ def train_from_scratch(
         schedule.online,
         rng,
         progress,
-        refit=learned,
         probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
     )
-    if not learned:
-        t0 = time.perf_counter()
-        learner.fit(rng, params.reward_model.epochs, normalize=True, step=model.num_timesteps)
-        timing["fit_seconds"] += time.perf_counter() - t0
     return OnlineRun(model, venv, rec, learner, timing)
+
+
+def train_on_env_reward(
+    params: Params, task_name: str, seed: int, *, progress: Callable[[str], None] = print
+) -> tuple[RelabelingPPO, VecEnv, RecordingVecEnv, dict[str, float]]:
+    """Plain PPO on the env reward R_beta for ``task.<name>.baseline_steps`` env steps, seeded
+    as :func:`train_from_scratch` is; no reward model (fit_reward fits R^_beta for the audit).
+    Returns the policy, its envs, the recorder (``rec.curve``: one row per training episode)
+    and the timing figures."""
+    set_single_thread()
+    task = get_task(task_name)
+    cfg = params.task_config(task_name)
+    venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
+    model = make_ppo(venv, cfg.ppo, seed)
+    seed_envs(venv, seed)
+    model.reward_fn, model.recorder = None, rec
+    rng = np.random.default_rng(seed)  # no learner: neither the schedule nor rng is used
+    timing = train_with_preferences(
+        model, rec, cfg.baseline_steps, None, params.baseline.online, rng, progress
+    )
+    return model, venv, rec, timing

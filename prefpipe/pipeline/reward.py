@@ -35,10 +35,10 @@ def fit_human_reward(
     out_beta_path: Path,
 ) -> dict[str, Any]:
     """Step 5: R^_H, an ensemble of tanh MLPs fitted with the Bradley-Terry loss (initialised
-    and shuffled with ``reward_model.seed + seed``), into ``out_path``; and R^_beta as the sweep
-    mixes it, into ``out_beta_path``: the baseline stage's, refitted on
-    ``reward_model.beta_refit_queries`` error-free queries of these rollouts (their noisy
-    episodes show the endings pi_beta's training rarely did)."""
+    and shuffled with ``reward_model.seed + seed``), into ``out_path``; and R^_beta, into
+    ``out_beta_path`` (:func:`refit_baseline_reward`: fitted on ``reward_model.beta_refit_queries``
+    error-free queries of these rollouts, whose noisy episodes show the endings pi_beta's
+    training rarely did)."""
     torch.set_num_threads(1)  # measured fastest on 2 cores for these small nets
     cfg = params.task_config(task_name)
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
@@ -79,11 +79,17 @@ def fit_human_reward(
 def refit_baseline_reward(
     params: Params, task_name: str, seed: int, rollouts: Rollouts, baseline_dir: Path
 ) -> tuple[RewardEnsemble, dict[str, float]]:
-    """The baseline stage's R^_beta, warm-start refitted on ``beta_refit_queries`` queries of
-    ``rollouts`` labelled by the 0%-error heuristic on R_beta (none: as it is)."""
+    """R^_beta on ``beta_refit_queries`` queries of ``rollouts`` labelled by the 0%-error
+    heuristic on R_beta: the baseline stage's, warm-start refitted (``estimated``; none: as it
+    is), or, with ``task.<name>.baseline_reward: env`` (train_baseline fits none), a new model
+    seeded with ``seed`` as train_baseline's would be, fitted on them from scratch."""
     rm = params.reward_model
-    model = load_reward(baseline_dir / REWARD_BETA_FILE, params, task_name)
-    if rm.beta_refit_queries == 0:
+    fresh = params.task_config(task_name).baseline_reward == "env"
+    if fresh:
+        model = new_model(params, rollouts.input_dim, seed)
+    else:
+        model = load_reward(baseline_dir / REWARD_BETA_FILE, params, task_name)
+    if rm.beta_refit_queries == 0:  # params validation: only with ``estimated``
         return model, {}
     q = params.queries
     learner = PreferenceLearner(
@@ -98,7 +104,7 @@ def refit_baseline_reward(
     )
     rng = np.random.default_rng([rm.seed + seed, 1])
     learner.query(rollouts, rm.beta_refit_queries, rng)
-    res = learner.fit(rng, rm.epochs, normalize=False, step=0)
+    res = learner.fit(rng, rm.epochs, normalize=fresh, step=0)
     return model, {"queries": rm.beta_refit_queries, "val_accuracy": res.val_accuracy}
 
 

@@ -54,7 +54,6 @@ def train_scratch(
         scratch_seed(seed),
         params.scratch,
         lambda first: oracle_for(task, params, baseline=False, rollouts=first),
-        learned=True,
         progress=progress,
     )
     learner = run.learner

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -469,3 +470,45 @@ def test_absorbing_cap_wraps_the_learned_terms_of_the_sweep(pipeline: Path, monk
         assert res.exit_code == 0, res.output
         assert len(capped) == (1 + learned_beta if on else 0)
         assert all(isinstance(fn, Standardized) for fn in capped)  # capped after standardizing
+
+
+def test_env_baseline_trains_no_reward_and_fit_reward_fits_beta_fresh(
+    pipeline: Path, tmp_path: Path
+) -> None:
+    """baseline_reward env: train_baseline is plain PPO (no R^_beta, no queries), and fit_reward
+    fits R^_beta from scratch on beta_refit_queries of the rollouts for the audit."""
+    d = pipeline
+    params = yaml.safe_load((d / "params.yaml").read_text())
+    params["task"]["lunar"]["baseline_reward"] = "env"
+    p = tmp_path / "params.yaml"
+    p.write_text(yaml.safe_dump(params))
+    base = tmp_path / "baseline"
+    res = run(
+        "train-baseline",
+        *("--params", p, "--task", "lunar", "--seed", 0, "--out", base),
+        *("--curve", tmp_path / "bc.tsv", "--metrics", tmp_path / "m_base.json"),
+    )
+    assert res.exit_code == 0, res.output
+    assert (base / "policy.json").exists()
+    assert not (base / "reward_beta.pt").exists()
+    assert not (base / "reward_fits.tsv").exists()
+    m = json.loads((tmp_path / "m_base.json").read_text())
+    assert m["reward"] == "env" and "reward_model" not in m
+    assert m["steps"] >= params["task"]["lunar"]["baseline_steps"]
+    curve = pd.read_csv(tmp_path / "bc.tsv", sep="\t")
+    assert len(curve) > 0 and (curve["queries"] == 0).all()
+    res = run(
+        "fit-reward",
+        *("--params", p, "--task", "lunar", "--seed", 0, "--rollouts", d / "r.npz"),
+        *("--queries", d / "q.parquet", "--labels", d / "labels" / "labels.parquet"),
+        *("--baseline", base, "--out", tmp_path / "rh.pt", "--out-beta", tmp_path / "rb.pt"),
+        *("--metrics", tmp_path / "m_fit.json"),
+    )
+    assert res.exit_code == 0, res.output
+    fit = json.loads((tmp_path / "m_fit.json").read_text())
+    assert fit["beta_refit_queries"] == params["reward_model"]["beta_refit_queries"]
+    assert 0.0 <= fit["beta_refit_val_accuracy"] <= 1.0
+    assert math.isfinite(fit["audit_beta_live_reward"])
+    assert (tmp_path / "rb.pt").stat().st_size > 0
+    # the same R^_H as with the estimated baseline: its fit does not read the baseline folder
+    assert (tmp_path / "rh.pt").read_bytes() == (d / "rh.pt").read_bytes()
