@@ -111,6 +111,7 @@ baseline:
     selection: uniform
     candidates: 1
     deterministic_share: 0.0
+  tail_fraction: 0.0
 scratch:
   tasks: []
   initial_queries: 100
@@ -122,6 +123,7 @@ scratch:
     selection: uniform
     candidates: 1
     deterministic_share: 0.0
+  tail_fraction: 0.0
 reward_model:
   hidden:
   - 256
@@ -150,6 +152,7 @@ queries:
   rounds: 3
   seed: 0
   end_fraction: 0.2
+  tail_fraction: 0.2
   pairing: same_time
   episode_uniform: true
 label:
