@@ -35,39 +35,35 @@ def train_baseline(
     """
     cfg = params.task_config(task_name)
     task = get_task(task_name)
+    learner = None
     if cfg.baseline_reward == "env":
         model, venv, rec, timing = train_on_env_reward(params, task_name, seed, progress=progress)
-        with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
-            save_policy(model, venv, tmp)
-        write_tsv(curve_rows(rec.curve), curve_path)
-        return {
-            "steps": int(model.num_timesteps),
-            "reward": cfg.baseline_reward,
-            **timing,
-            **tail_stats(rec.curve),
-        }
-    run = train_from_scratch(
-        params,
-        task_name,
-        seed,
-        params.baseline,
-        lambda _: oracle_for(task, params, baseline=True),
-        progress=progress,
-    )
-    model, venv, rec, learner = run.model, run.venv, run.rec, run.learner
-    with atomic_path(out_dir) as tmp:
+    else:
+        run = train_from_scratch(
+            params,
+            task_name,
+            seed,
+            params.baseline,
+            lambda _: oracle_for(task, params, baseline=True),
+            progress=progress,
+        )
+        model, venv, rec, timing, learner = run.model, run.venv, run.rec, run.timing, run.learner
+    with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
         save_policy(model, venv, tmp)
-        learner.model.save(tmp / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
-        write_tsv(learner.history, tmp / "reward_fits.tsv")
+        if learner is not None:
+            learner.model.save(tmp / REWARD_BETA_FILE, meta={"task": task_name, "kind": "beta"})
+            write_tsv(learner.history, tmp / "reward_fits.tsv")
     write_tsv(curve_rows(rec.curve), curve_path)
-    last_fit = {k: v for k, v in learner.history[-1].items() if k != "step"}
-    return {
+    out: dict[str, Any] = {
         "steps": int(model.num_timesteps),
         "reward": cfg.baseline_reward,
-        **run.timing,
+        **timing,
         **tail_stats(rec.curve),
-        "reward_model": {
+    }
+    if learner is not None:
+        last_fit = {k: v for k, v in learner.history[-1].items() if k != "step"}
+        out["reward_model"] = {
             "queries": learner.n_queries,
             **{f"final_{k}": v for k, v in last_fit.items()},
-        },
-    }
+        }
+    return out
