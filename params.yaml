@@ -53,9 +53,11 @@ task:
     absorbing_cap: false
     sweep_online: {}         # keys of sweep.online this task's sweep sets otherwise
   hopper:
-    # 16 envs, 256 steps each, batch 512, 5 epochs, VecNormalize on observations: about 3,700
-    # steps/s on one core here (return 1,424 at 800k steps, still rising); 128-128 as the paper.
-    ppo: {n_envs: 16, n_steps: 256, batch_size: 512, n_epochs: 5, learning_rate: 3.0e-4,
+    # 16 envs, 256 steps each, VecNormalize on observations, 128-128 as the paper. Batch 128 and
+    # 10 epochs (320 gradient steps per 4,096 env steps; batch 512 x 5 epochs gave 40): pi_beta's
+    # env return 3,700 / 1,258 / 3,316 at seeds 0-2 instead of 884 / 609 / 2,169, at 1.7x the
+    # training time (docs/experiments/hopper-ppo-2026-12-24.md).
+    ppo: {n_envs: 16, n_steps: 256, batch_size: 128, n_epochs: 10, learning_rate: 3.0e-4,
           gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
           net_arch: [128, 128], normalize_obs: true}
     baseline_steps: 800000
