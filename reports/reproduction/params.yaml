@@ -76,8 +76,8 @@ task:
     ppo:
       n_envs: 16
       n_steps: 256
-      batch_size: 512
-      n_epochs: 5
+      batch_size: 128
+      n_epochs: 10
       learning_rate: 0.0003
       gamma: 0.99
       gae_lambda: 0.95
