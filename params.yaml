@@ -55,7 +55,7 @@ task:
   hopper:
     # 16 envs, 256 steps each, VecNormalize on observations, 128-128 as the paper. Batch 128 and
     # 10 epochs (320 gradient steps per 4,096 env steps; batch 512 x 5 epochs gave 40): pi_beta's
-    # env return 3,700 / 1,258 / 3,316 at seeds 0-2 instead of 884 / 609 / 2,169, at 1.7x the
+    # env return 3,700 / 1,258 / 3,316 at seeds 0-2 instead of 884 / 609 / 2,169, at 1.65x the
     # training time (docs/experiments/hopper-ppo-2026-12-24.md).
     ppo: {n_envs: 16, n_steps: 256, batch_size: 128, n_epochs: 10, learning_rate: 3.0e-4,
           gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
