@@ -280,3 +280,27 @@ def test_run_policy_holds_the_action_noise_for_noise_hold_steps(tmp_path) -> Non
     delta = (noisy.act[:n] - clean.act[:n]) / 1e-3
     np.testing.assert_allclose(delta[0:5], np.broadcast_to(delta[0], (5, 2)), atol=0.05)
     assert np.abs(delta[5] - delta[4]).max() > 0.05
+
+
+def test_sweep_anneals_the_learning_rate_per_update_after_the_warmup() -> None:
+    from prefpipe.pipeline.sweep import anneal_learning_rate
+    from prefpipe.training import warmup_critic
+
+    venv, rec = make_venv(LUNAR, TINY)
+    model = make_ppo(venv, TINY.ppo, seed=0)
+    seed_envs(venv, 0)
+    model.reward_fn, model.recorder = Const(1.0), rec
+    lr0, rollout = float(model.learning_rate), 2 * 64
+    seen: list[float] = []
+    train = model.train
+
+    def recording_train() -> None:
+        train()
+        seen.append(model.policy.optimizer.param_groups[0]["lr"])
+
+    model.train = recording_train  # type: ignore[method-assign]
+    warmup_critic(model, rollout)  # one update at the constant rate
+    anneal_learning_rate(model, 4 * rollout)
+    for _ in range(2):  # the sweep calls learn once per chunk: the schedule spans the calls
+        model.learn(2 * rollout, reset_num_timesteps=False)
+    assert seen == pytest.approx([lr0, lr0, 0.75 * lr0, 0.5 * lr0, 0.25 * lr0])

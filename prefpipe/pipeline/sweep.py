@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3 import PPO
 
 from prefpipe.config import Params, ParamsError
 from prefpipe.data import Rollouts
@@ -67,6 +68,28 @@ def absorbing_capped(fn: RewardFn, rollouts: Rollouts) -> AbsorbingCapped:
     return AbsorbingCapped(fn, float(r.mean()))
 
 
+def anneal_learning_rate(model: PPO, total_steps: int) -> None:
+    """From now on, PPO update k of the next ``total_steps`` env steps (K updates of
+    ``n_steps x n_envs`` each, K rounded up) runs at ``learning_rate x (1 - (k - 1) / K)``: full
+    rate first, ``1/K`` of it last, as CleanRL's ``anneal_lr``. The sweep's policy is its last
+    iterate; with a constant rate a late update could move it anywhere (Hopper's Omega_H = 1 at
+    seed 2 of ce41a67 collapsed in its last 20k steps;
+    docs/experiments/sweep-lr-anneal-2026-12-24.md).
+    SB3's own schedules read the progress of each ``learn`` call, and the sweep calls ``learn``
+    once per online-query chunk, so this schedule counts the model's steps itself."""
+    lr0 = float(model.learning_rate)
+    start = model.num_timesteps
+    rollout = model.n_steps * model.n_envs
+    updates = max(-(-total_steps // rollout), 1)
+
+    def schedule(_progress_remaining: float) -> float:
+        # train() runs after the rollout it learns from: that rollout's steps are counted already
+        k = (model.num_timesteps - start) // rollout  # 1 at the first update
+        return lr0 * max(1.0 - (k - 1) / updates, 1.0 / updates)
+
+    model.lr_schedule = schedule
+
+
 def train_sweep_policy(
     params: Params,
     item: SweepItem,
@@ -116,7 +139,8 @@ def train_sweep_policy(
     model.set_random_seed(item.seed)
     seed_envs(venv, item.seed)
     loaded_steps = model.num_timesteps
-    warmup_critic(model, sw.critic_warmup_steps)
+    warmup_critic(model, sw.critic_warmup_steps)  # at the constant rate
+    anneal_learning_rate(model, cfg.sweep_steps)
     learner = None
     online = params.sweep_online(item.task)
     if (
@@ -159,4 +183,5 @@ def train_sweep_policy(
         **timing,
         **tail_stats(rec.curve),
         "queries": learner.n_queries if learner else 0,
+        "last_learning_rate": float(model.policy.optimizer.param_groups[0]["lr"]),
     }
