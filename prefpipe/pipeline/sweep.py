@@ -77,7 +77,7 @@ def anneal_learning_rate(model: PPO, total_steps: int) -> None:
     docs/experiments/sweep-lr-anneal-2026-12-24.md).
     SB3's own schedules read the progress of each ``learn`` call, and the sweep calls ``learn``
     once per online-query chunk, so this schedule counts the model's steps itself."""
-    lr0 = float(model.learning_rate)
+    lr0 = float(model.lr_schedule(1.0))  # constant: policy_io loads a float rate
     start = model.num_timesteps
     rollout = model.n_steps * model.n_envs
     updates = max(-(-total_steps // rollout), 1)
