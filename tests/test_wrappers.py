@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -282,8 +284,9 @@ def test_run_policy_holds_the_action_noise_for_noise_hold_steps(tmp_path) -> Non
     assert np.abs(delta[5] - delta[4]).max() > 0.05
 
 
-def test_sweep_anneals_the_learning_rate_per_update_after_the_warmup() -> None:
-    from prefpipe.pipeline.sweep import anneal_learning_rate
+def test_sweep_anneals_the_learning_rate_per_update_after_the_warmup(tmp_path: Path) -> None:
+    from prefpipe.pipeline.sweep import annealed_learning_rate
+    from prefpipe.policy_io import load_policy, save_policy
     from prefpipe.training import warmup_critic
 
     venv, rec = make_venv(LUNAR, TINY)
@@ -300,7 +303,12 @@ def test_sweep_anneals_the_learning_rate_per_update_after_the_warmup() -> None:
 
     model.train = recording_train  # type: ignore[method-assign]
     warmup_critic(model, rollout)  # one update at the constant rate
-    anneal_learning_rate(model, 4 * rollout)
-    for _ in range(2):  # the sweep calls learn once per chunk: the schedule spans the calls
-        model.learn(2 * rollout, reset_num_timesteps=False)
+    with annealed_learning_rate(model, 4 * rollout):
+        for _ in range(2):  # the sweep calls learn once per chunk: the schedule spans the calls
+            model.learn(2 * rollout, reset_num_timesteps=False)
     assert seen == pytest.approx([lr0, lr0, 0.75 * lr0, 0.5 * lr0, 0.25 * lr0])
+    # Back at the constant rate, so the saved policy passes its loader's optimizer check.
+    assert model.policy.optimizer.param_groups[0]["lr"] == lr0
+    save_policy(model, venv, tmp_path / "p")
+    loaded = load_policy(tmp_path / "p", make_venv(LUNAR, TINY)[0])
+    assert loaded.policy.optimizer.param_groups[0]["lr"] == lr0

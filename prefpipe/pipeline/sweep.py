@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from stable_baselines3 import PPO
+from stable_baselines3.common.utils import update_learning_rate
 
 from prefpipe.config import Params, ParamsError
 from prefpipe.data import Rollouts
@@ -68,16 +70,20 @@ def absorbing_capped(fn: RewardFn, rollouts: Rollouts) -> AbsorbingCapped:
     return AbsorbingCapped(fn, float(r.mean()))
 
 
-def anneal_learning_rate(model: PPO, total_steps: int) -> None:
-    """From now on, PPO update k of the next ``total_steps`` env steps (K updates of
+@contextmanager
+def annealed_learning_rate(model: PPO, total_steps: int) -> Iterator[None]:
+    """Inside: PPO update k of the next ``total_steps`` env steps (K updates of
     ``n_steps x n_envs`` each, K rounded up) runs at ``learning_rate x (1 - (k - 1) / K)``: full
     rate first, ``1/K`` of it last, as CleanRL's ``anneal_lr``. The sweep's policy is its last
     iterate; with a constant rate a late update could move it anywhere (Hopper's Omega_H = 1 at
     seed 2 of ce41a67 collapsed in its last 20k steps;
-    docs/experiments/sweep-lr-anneal-2026-12-24.md).
+    docs/experiments/sweep-lr-anneal-2026-12-24.md). On leaving, the model and its optimizer are
+    back at the constant rate, which the saved policy states (and its loader checks).
+
     SB3's own schedules read the progress of each ``learn`` call, and the sweep calls ``learn``
     once per online-query chunk, so this schedule counts the model's steps itself."""
-    lr0 = float(model.lr_schedule(1.0))  # constant: policy_io loads a float rate
+    constant = model.lr_schedule
+    lr0 = float(constant(1.0))  # constant: policy_io loads a float rate
     start = model.num_timesteps
     rollout = model.n_steps * model.n_envs
     updates = max(-(-total_steps // rollout), 1)
@@ -88,6 +94,11 @@ def anneal_learning_rate(model: PPO, total_steps: int) -> None:
         return lr0 * max(1.0 - (k - 1) / updates, 1.0 / updates)
 
     model.lr_schedule = schedule
+    try:
+        yield
+    finally:
+        model.lr_schedule = constant
+        update_learning_rate(model.policy.optimizer, lr0)
 
 
 def train_sweep_policy(
@@ -140,7 +151,6 @@ def train_sweep_policy(
     seed_envs(venv, item.seed)
     loaded_steps = model.num_timesteps
     warmup_critic(model, sw.critic_warmup_steps)  # at the constant rate
-    anneal_learning_rate(model, cfg.sweep_steps)
     learner = None
     online = params.sweep_online(item.task)
     if (
@@ -163,16 +173,18 @@ def train_sweep_policy(
         a, b = query_segments(rollouts, joined, cfg.segment_length)
         learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
     start_steps = model.num_timesteps
-    timing = train_with_preferences(
-        model,
-        rec,
-        cfg.sweep_steps,
-        learner,
-        online,
-        rng,
-        progress,
-        probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
-    )
+    with annealed_learning_rate(model, cfg.sweep_steps):
+        timing = train_with_preferences(
+            model,
+            rec,
+            cfg.sweep_steps,
+            learner,
+            online,
+            rng,
+            progress,
+            probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
+        )
+        last_lr = float(model.policy.optimizer.param_groups[0]["lr"])
     with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
         save_policy(model, venv, tmp)
         r_human.save(tmp / REWARD_HUMAN_FILE, meta={"task": item.task, "kind": "human"})
@@ -183,5 +195,5 @@ def train_sweep_policy(
         **timing,
         **tail_stats(rec.curve),
         "queries": learner.n_queries if learner else 0,
-        "last_learning_rate": float(model.policy.optimizer.param_groups[0]["lr"]),
+        "last_learning_rate": last_lr,
     }
