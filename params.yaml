@@ -37,7 +37,9 @@ task:
           gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
           net_arch: [128, 128], normalize_obs: false}
     baseline_steps: 300000
-    sweep_steps: 100000
+    # 200k (was 100k; paper: 500k) passed checks 1-5 at seeds 0-2, 100k 2, 3 and 5
+    # (docs/experiments/social-sweep-steps-2026-12-24.md)
+    sweep_steps: 200000
     segment_length: 25       # 2.5 s at dt = 0.1 s
     clip_fps: 10             # real time: clips of 2.5 s
     clip_every: 1

@@ -59,7 +59,7 @@ task:
       - 128
       normalize_obs: false
     baseline_steps: 300000
-    sweep_steps: 100000
+    sweep_steps: 200000
     segment_length: 25
     clip_fps: 10
     clip_every: 1
