@@ -47,6 +47,8 @@ MANAGED = ("params.yaml", "index.html")
 """Top-level files of a result set that :func:`pool` writes; others (RUN.md) survive --replace."""
 POOL_FILE = "metrics/pool.json"
 """In a result set: which source gave which seeds (written by :func:`pool`)."""
+CORE_STAGES = ("train_baseline", "fit_reward", "evaluate_baseline", "sweep", "evaluate")
+"""Stages whose metrics Table I and the acceptance checks read: required even with ``partial``."""
 
 
 class PoolError(DataError):
@@ -123,19 +125,26 @@ class _Copy:
     required: bool
 
 
-def _item_files(params: Params, task: str, seed: int) -> Iterator[tuple[str, bool]]:
-    """Paths (relative to a result set) of one task and seed's items; True: required."""
+def _item_files(
+    params: Params, task: str, seed: int, partial: bool = False
+) -> Iterator[tuple[str, bool]]:
+    """Paths (relative to a result set) of one task and seed's items; True: required.
+
+    ``partial``: only the metrics of :data:`CORE_STAGES` are required; curves and the other
+    stages' metrics are copied where they exist (the report says "not run" for the rest).
+    """
+    full = not partial
     for stage in SEED_STAGES:
-        yield f"metrics/{stage}/{seed_item(task, seed)}.json", True
-    yield f"plots/train_baseline/{seed_item(task, seed)}.tsv", True
+        yield f"metrics/{stage}/{seed_item(task, seed)}.json", full or stage in CORE_STAGES
+    yield f"plots/train_baseline/{seed_item(task, seed)}.tsv", full
     if task in params.scratch.tasks:
         yield f"metrics/scratch/{seed_item(task, seed)}.json", True
-        yield f"plots/scratch/{seed_item(task, seed)}.tsv", True
+        yield f"plots/scratch/{seed_item(task, seed)}.tsv", full
     for h in omega_humans(params):
         item = omega_item(task, h, seed)
         for stage in OMEGA_STAGES:
             yield f"metrics/{stage}/{item}.json", True
-        yield f"plots/sweep/{item}.tsv", True
+        yield f"plots/sweep/{item}.tsv", full
     if seed == params.seeds[0]:  # the media the report shows: the first seed's, top Omega_H
         top = omega_item(task, max(omega_humans(params)), seed)
         for ext in ("png", "mp4"):
@@ -143,8 +152,9 @@ def _item_files(params: Params, task: str, seed: int) -> Iterator[tuple[str, boo
             yield f"media/evaluate_baseline/{seed_item(task, seed)}.{ext}", False
 
 
-def plan(params: Params, sources: Sequence[Source]) -> list[_Copy]:
-    """Checks the sources against ``params`` and lists the files to copy into the set."""
+def plan(params: Params, sources: Sequence[Source], partial: bool = False) -> list[_Copy]:
+    """Checks the sources against ``params`` and lists the files to copy into the set
+    (``partial``: see :func:`_item_files`)."""
     owner: dict[int, Source] = {}
     for src in sources:
         sp = src.params_path
@@ -170,7 +180,7 @@ def plan(params: Params, sources: Sequence[Source]) -> list[_Copy]:
         _Copy(owner[s].root / rel, rel, required)
         for t in params.tasks
         for s in params.seeds
-        for rel, required in _item_files(params, t, s)
+        for rel, required in _item_files(params, t, s, partial)
     ]
     human = owner.get(params.human.seed)
     if human is None:
@@ -199,29 +209,35 @@ def pool(
     out: Path,
     replace: bool = False,
     params_label: str | None = None,
+    partial: bool = False,
 ) -> dict[str, Any]:
     """Writes the result set ``out`` from ``sources`` with ``params_path``'s params, and its
     report. Returns the report's metrics, with what came from where.
 
     ``out`` must not exist unless ``replace``; on any error it is left as it was.
     ``params_label``: where the params came from, for ``metrics/pool.json`` (default: the path).
+    ``partial``: a source may lack curves and the metrics of stages outside :data:`CORE_STAGES`
+    (a result set that committed only those); ``metrics/pool.json`` lists what was missing.
     """
     params = load_params(params_path)
     if out.exists() and not replace:
         raise PoolError(f"{out}: exists (pass --replace to rebuild it)")
     if out.exists() and not out.is_dir():
         raise PoolError(f"{out}: exists and is not a folder")
-    copies = plan(params, sources)
+    copies = plan(params, sources, partial)
     with atomic_path(out) as tmp:  # replaces out in one rename, only once all is written
         tmp.mkdir()
         shutil.copyfile(params_path, tmp / "params.yaml")
         copied = 0
+        missing: list[str] = []
         for c in copies:
             if c.src.is_file():
                 dst = tmp / c.rel
                 dst.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(c.src, dst)
                 copied += 1
+            elif partial and not c.rel.startswith("media/"):
+                missing.append(str(c.src))
         provenance = {
             "params": params_label or str(params_path),
             "sources": [
@@ -230,6 +246,8 @@ def pool(
             ],
             "human_seed": params.human.seed,
             "files_copied": copied,
+            "partial": partial,
+            "files_missing": missing,
         }
         write_json(provenance, tmp / POOL_FILE)
         if out.is_dir():  # keep what people wrote beside the set (RUN.md, notes)

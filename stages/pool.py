@@ -36,6 +36,13 @@ def main(
         str | None, typer.Option(help="the set's params: profiles/PROFILE.yaml over --params")
     ] = None,
     replace: Annotated[bool, typer.Option(help="rebuild OUT if it exists")] = False,
+    partial: Annotated[
+        bool,
+        typer.Option(
+            help="sources may lack curves and the metrics of stages other than train_baseline, "
+            "fit_reward, evaluate_baseline, sweep and evaluate (listed in OUT/metrics/pool.json)"
+        ),
+    ] = False,
 ) -> None:
     """Copies each seed's items from its source into OUT and builds OUT/index.html.
 
@@ -52,7 +59,7 @@ def main(
             composed = Path(tmp) / "params.yaml"
             write_profile_params(params, overlay, composed)
             params, label = composed, f"{overlay} over {params}"
-        m = pool(params, sources, out, replace, label)
+        m = pool(params, sources, out, replace, label, partial)
         typer.echo(
             f"{out}: {m['files_copied']} files from {len(source)} sources; checks "
             f"{m['checks_passed']} passed, {m['checks_failed']} failed, "

@@ -178,3 +178,28 @@ def test_replace_keeps_the_notes_beside_the_set(two_runs, tmp_path: Path) -> Non
     pool(params, [Source(a, (0, 1)), Source(b, (2,))], out, replace=True)
     assert (out / "RUN.md").read_text() == "how it ran"
     assert not (out / "metrics" / "stale.json").exists()
+
+
+def test_partial_pools_a_set_that_kept_only_the_checks_metrics(two_runs, tmp_path: Path) -> None:
+    a, b = two_runs
+    params = _social_params(SET, tmp_path / "params.yaml")
+    full = pool(params, [Source(a, (0, 1)), Source(b, (2,))], tmp_path / "full")
+    # Source b kept only the metrics the checks read: no curves, no label or rollout metrics.
+    shutil.rmtree(b / "plots")
+    for stage in ("sample_rollouts", "make_queries", "label"):
+        shutil.rmtree(b / "metrics" / stage)
+    with pytest.raises(PoolError, match=r"item files not found: .*run_b/metrics/sample_rollouts"):
+        pool(params, [Source(a, (0, 1)), Source(b, (2,))], tmp_path / "strict")
+    out = tmp_path / "partial"
+    m = pool(params, [Source(a, (0, 1)), Source(b, (2,))], out, partial=True)
+    got = json.loads((out / "metrics" / "checks.json").read_text())
+    assert got == json.loads((tmp_path / "full" / "metrics" / "checks.json").read_text())
+    prov = json.loads((out / "metrics" / "pool.json").read_text())
+    assert prov["partial"] is True
+    assert str(b / "plots" / "sweep" / "social_nav-1.0-2.tsv") in prov["files_missing"]
+    assert not any("run_a" in f for f in prov["files_missing"])
+    assert m["files_copied"] < full["files_copied"]
+    # What the checks read stays required.
+    (b / "metrics" / "evaluate" / "social_nav-1.0-2.json").unlink()
+    with pytest.raises(PoolError, match=r"1 item files not found: .*social_nav-1.0-2.json"):
+        pool(params, [Source(a, (0, 1)), Source(b, (2,))], tmp_path / "p2", partial=True)
