@@ -143,7 +143,7 @@ def _item_files(
     for h in omega_humans(params):
         item = omega_item(task, h, seed)
         for stage in OMEGA_STAGES:
-            yield f"metrics/{stage}/{item}.json", True
+            yield f"metrics/{stage}/{item}.json", full or stage in CORE_STAGES
         yield f"plots/sweep/{item}.tsv", full
     if seed == params.seeds[0]:  # the media the report shows: the first seed's, top Omega_H
         top = omega_item(task, max(omega_humans(params)), seed)

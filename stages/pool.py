@@ -13,7 +13,7 @@ from typing import Annotated
 import typer
 
 from prefpipe.config import ParamsError
-from prefpipe.pool import Source, pool
+from prefpipe.pool import CORE_STAGES, Source, pool
 from prefpipe.profiles import write_profile_params
 
 from .common import PARAMS, ParamsOpt, stage_errors
@@ -39,8 +39,8 @@ def main(
     partial: Annotated[
         bool,
         typer.Option(
-            help="sources may lack curves and the metrics of stages other than train_baseline, "
-            "fit_reward, evaluate_baseline, sweep and evaluate (listed in OUT/metrics/pool.json)"
+            help=f"sources may lack curves and the metrics of stages other than "
+            f"{', '.join(CORE_STAGES)} (listed in OUT/metrics/pool.json)"
         ),
     ] = False,
 ) -> None:
