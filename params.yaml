@@ -18,7 +18,7 @@ task:
     clip_every: 1            # every step is a frame
     # R_H = R_beta + 4.0 * R_p. Weight 2 let R_p decide 6-10% of the strict labels and R^_H
     # ordered the pairs R_p decides no better than chance (audit: 0.30 at seed 0); weight 4 gave
-    # 0.90-0.92 at seeds 0, 1, 3 (docs/experiments/reward-audit-2026-12-16.md).
+    # 0.90-0.92 at seeds 0, 1, 3 (research/experiments/reward-audit-2026-12-16.md).
     preference_weight: 4.0
     tie_threshold: 0.5       # |R_H(a) - R_H(b)| below this: (0.5, 0.5)
     noise_hold: 1            # rollouts' action noise: a fresh draw every step
@@ -28,7 +28,7 @@ task:
     filmstrip_every: 40      # the report's filmstrips show every 40th step (0.8 s)
     # true: the sweep's learned rewards pay at most their mean on pi_beta's real steps on the
     # absorbing state (no ending pays more than pi_beta's average live step;
-    # docs/experiments/absorbing-cap-2026-12-22.md)
+    # research/experiments/absorbing-cap-2026-12-22.md)
     absorbing_cap: false
     sweep_online: {}         # keys of sweep.online this task's sweep sets otherwise
   social_nav:
@@ -38,13 +38,13 @@ task:
           net_arch: [128, 128], normalize_obs: false}
     baseline_steps: 300000
     # 200k (was 100k; paper: 500k) passed checks 1-5 at seeds 0-2, 100k 2, 3 and 5
-    # (docs/experiments/social-sweep-steps-2026-12-24.md)
+    # (research/experiments/social-sweep-steps-2026-12-24.md)
     sweep_steps: 200000
     segment_length: 25       # 2.5 s at dt = 0.1 s
     clip_fps: 10             # real time: clips of 2.5 s
     clip_every: 1
     # R_H = R_beta + 3.0 * sfm_intensity per step: a third of the strict labels are decided by
-    # R_p (1.0: 17%, too few to teach the lever; docs/experiments/social-nav-2026-12-16.md).
+    # R_p (1.0: 17%, too few to teach the lever; research/experiments/social-nav-2026-12-16.md).
     preference_weight: 3.0
     tie_threshold: 0.1
     noise_hold: 25           # one segment: noise drawn per step averages out over a segment
@@ -58,7 +58,7 @@ task:
     # 16 envs, 256 steps each, VecNormalize on observations, 128-128 as the paper. Batch 128 and
     # 10 epochs (320 gradient steps per 4,096 env steps; batch 512 x 5 epochs gave 40): pi_beta's
     # env return 3,700 / 1,258 / 3,316 at seeds 0-2 instead of 884 / 609 / 2,169, at 1.65x the
-    # training time (docs/experiments/hopper-ppo-2026-12-24.md).
+    # training time (research/experiments/hopper-ppo-2026-12-24.md).
     ppo: {n_envs: 16, n_steps: 256, batch_size: 128, n_epochs: 10, learning_rate: 3.0e-4,
           gamma: 0.99, gae_lambda: 0.95, ent_coef: 0.0, clip_range: 0.2,
           net_arch: [128, 128], normalize_obs: true}
@@ -69,7 +69,7 @@ task:
     clip_every: 4            # 12.5 frames a second: MuJoCo frames cost 80 ms each here (EGL on a CPU)
     # R_H = R_beta + 20.0 * height above 1.25 m (capped at 0.5 m). Weight 5 let R_p decide 5-9%
     # of the strict labels; 20 passed checks 1-4 at fresh seeds 5-9 (reports/hopper-fresh/,
-    # docs/experiments/hopper-fresh-2026-12-22.md).
+    # research/experiments/hopper-fresh-2026-12-22.md).
     preference_weight: 20.0
     tie_threshold: 1.0
     noise_hold: 1
@@ -110,6 +110,9 @@ reward_model:
   noise_prob: 0.1           # Christiano et al.: 10% of answers assumed random
   beta_refit_queries: 600   # fit_reward: (re)fit R^_beta on this many queries of the rollouts
   seed: 0
+  # where a learned reward pays for an ending: absorbing (per step to the time limit) or
+  # transition (once, as one segment's worth, on the terminal step; the absorbing steps pay 0)
+  ending: absorbing
   bfloat16: false           # true: PPO's relabelling in bfloat16 (faster with AMX; other numbers)
 # 60 episodes of pi_beta as it is, 60 with action noise 1.0 (they also crash and fall), so the
 # queries show every kind of ending (measured on LunarLander: issue 9's runs, README).
@@ -118,7 +121,7 @@ rollouts: {episodes: 60, seed: 1000, deterministic: true, action_noise: [0.0, 1.
 # their episodes; every episode is drawn equally often (also for online queries). tail_fraction:
 # that share of queries pits an ended episode's final state, held still, against a live window
 # (R^_H's queries, the sweep's online ones, R^_beta's refit; 0.2 raised LunarLander's and
-# Hopper's Omega_H = 1 metric and cut Hopper's falls there: docs/experiments/tail-sweep-2026-12-22.md).
+# Hopper's Omega_H = 1 metric and cut Hopper's falls there: research/experiments/tail-sweep-2026-12-22.md).
 queries: {n_queries: 300, rounds: 3, seed: 0, end_fraction: 0.2, tail_fraction: 0.2,
           pairing: same_time, episode_uniform: true}
 # Simulated teachers (B-Pref, Lee et al. 2021) on R_H; who labels is per task (label_source).
@@ -138,14 +141,14 @@ label:
 sweep:
   # selection disagreement (candidates 3) at five seeds passed 11 checks against uniform's 10 but
   # failed Hopper's check 1, which uniform passes, so uniform stays (run 11:
-  # docs/experiments/disagreement-2026-12-16.md).
+  # research/experiments/disagreement-2026-12-16.md).
   online: {enabled: true, queries_per_update: 20, update_every_steps: 20000, max_queries: 400,
            selection: uniform, candidates: 1, deterministic_share: 0.0}
   standardize: true         # each learned reward to mean 0, std 1 on pi_beta's rollouts before Omega
   critic_warmup_steps: 49152 # value function only, on the new reward, before the actor moves
   # k: absorbing steps pay the ensemble's mean - k std. k = 1 mended the three worst LunarLander
   # items of k = 0, but at five seeds it failed more checks on every task than 0 (run 10:
-  # docs/experiments/pessimism-2026-12-16.md).
+  # research/experiments/pessimism-2026-12-16.md).
   pessimism: 0.0
 human:
   aggregate: majority        # majority | mean: several workers' answers -> one label

@@ -60,6 +60,10 @@ class _EnvRewardBack:
         self.fn.absorbing(terminal_obs)
         return np.zeros(len(terminal_obs), dtype=np.float32)
 
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
+        self.fn.ending(terminal_obs)
+        return np.zeros(len(terminal_obs), dtype=np.float32)
+
 
 def _episodes(venv: VecEnv) -> int:
     inner = venv

@@ -25,7 +25,7 @@ from prefpipe.data import Episode, Rollouts, Segments
 from prefpipe.pairs import Pairing, make_queries, query_segments
 from prefpipe.tasks import Task
 from prefpipe.teachers import Teacher
-from prefpipe.wrappers import RewardFn
+from prefpipe.wrappers import RewardFn, fixed_horizon_return
 
 ENDINGS = ("success", "crash", "collision")
 """Outcome keys of :meth:`Task.episode_stats` that name how a terminated episode ended."""
@@ -37,16 +37,6 @@ def ending(task: Task, ep: Episode) -> str:
         return "timeout"
     stats = task.episode_stats(ep.features, ep.env_reward, ep.terminated)
     return next((k for k in ENDINGS if stats.get(k) == 1.0), "other")
-
-
-def fixed_horizon_return(fn: RewardFn, ep: Episode, horizon: int | None) -> float:
-    """Undiscounted return of ``fn`` over ``ep``; a terminated episode earns the absorbing
-    reward for every step left to the time limit (what PPO compares living on against)."""
-    total = float(fn(ep.obs, ep.act, ep.env_reward).sum())
-    if ep.terminated and horizon is not None and ep.terminal_obs is not None:
-        left = max(horizon - len(ep.env_reward), 0)
-        total += left * float(fn.absorbing(ep.terminal_obs[None])[0])
-    return total
 
 
 def audit_reward(

@@ -78,7 +78,7 @@ class TaskConfig(Section):
     noise_hold: Annotated[int, GE1]
     """sample_rollouts holds each action-noise draw for this many steps (1: a fresh draw every
     step). Noise drawn per step averages out over a segment, so a segment-long hold is what lets
-    the labels see what an action dimension is worth (docs/experiments/social-nav-2026-12-16.md)."""
+    the labels see what an action dimension is worth (research/experiments/social-nav-2026-12-16.md)."""
     env_kwargs: dict[str, Any]
     baseline_reward: Literal["env", "estimated"]
     """How pi_beta is trained. ``env``: PPO on the env reward R_beta (R^_beta fitted on the side).
@@ -93,7 +93,7 @@ class TaskConfig(Section):
     absorbing_cap: bool
     """The sweep's learned rewards pay at most their mean on pi_beta's real steps on the absorbing
     state, so that no ending (a crash included) pays more than an average step of living on
-    (docs/experiments/absorbing-cap-2026-12-22.md)."""
+    (research/experiments/absorbing-cap-2026-12-22.md)."""
     sweep_online: dict[str, Any]
     """Keys of ``sweep.online`` this task's sweep sets otherwise, laid over it ({}: none; see
     :meth:`Params.sweep_online`). Budgets differ by task because PPO learns in whole rollouts:
@@ -149,7 +149,7 @@ class BaselineConfig(Section):
     window against a live window at the same step (:mod:`prefpipe.pairs`); ``queries.
     tail_fraction`` is the same for the queries cut from pi_beta's rollouts. Kept apart because
     from a random policy it taught LunarLander's R^_beta that a wreck beats flying
-    (docs/experiments/estimated-tail-2026-12-22.md)."""
+    (research/experiments/estimated-tail-2026-12-22.md)."""
 
     @model_validator(mode="after")
     def _queries_fit_the_cap(self) -> Self:
@@ -186,6 +186,10 @@ class RewardModelConfig(Section):
     ``task.<name>.baseline_reward: env`` train_baseline fits no R^_beta, and fit_reward fits it
     from scratch on these queries (then at least 1)."""
     seed: int
+    ending: Literal["absorbing", "transition"]
+    """Where a learned reward pays for an episode's ending. ``absorbing``: its value on the
+    absorbing state, on every step to the time limit. ``transition``: that value times the
+    segment length, once, on the terminal transition; the absorbing steps pay 0, as the env's."""
     bfloat16: bool
     """Relabel PPO's rollouts (train_baseline on R^_beta, sweep, scratch) with the ensemble's
     matmuls in bfloat16: about 3x faster on CPUs with bfloat16 units (AMX, AVX512-BF16),

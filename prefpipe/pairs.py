@@ -17,7 +17,7 @@ with real steps of another episode at the same step. Windows that hold a real st
 absorbing state's reward only next to the ending's own steps, which can carry the ending's value
 just as well; PPO, though, counts the absorbing reward once per step left to the time limit
 (:mod:`prefpipe.data`). A tail window asks directly "ended here, or still going like this?"
-(measured need: docs/experiments/check5-literature-2026-12-22.md). It uses the termination
+(measured need: research/experiments/check5-literature-2026-12-22.md). It uses the termination
 time and final observation only, which a labeller also sees (a clip of the final state).
 """
 

@@ -31,11 +31,22 @@ class RewardEnsemble(nn.Module):
     input_mean: torch.Tensor
     input_std: torch.Tensor
 
-    def __init__(self, input_dim: int, hidden: tuple[int, ...], ensemble_size: int, seed: int = 0):
+    def __init__(
+        self,
+        input_dim: int,
+        hidden: tuple[int, ...],
+        ensemble_size: int,
+        seed: int = 0,
+        ending_steps: int = 0,
+    ):
         super().__init__()
         self.input_dim = input_dim
         self.hidden = tuple(hidden)
         self.ensemble_size = ensemble_size
+        self.ending_steps = ending_steps
+        """0: the output on the absorbing state is paid on every absorbing step (to the time
+        limit). ``n`` > 0: it is paid once, times ``n``, on the terminal transition, and the
+        absorbing steps after it pay 0 (see :func:`step_weights`)."""
         gen = torch.Generator().manual_seed(seed)
         sizes = [input_dim, *hidden, 1]
         self.weights = nn.ParameterList()
@@ -144,6 +155,8 @@ class RewardEnsemble(nn.Module):
             "meta": dict(meta or {}),
             "state_dict": self.state_dict(),
         }
+        if self.ending_steps:  # absent means per step: files of per-step models keep their bytes
+            blob["ending_steps"] = self.ending_steps
         # Saved through memory: torch names the archive's root folder after the file and the
         # temporary name is random, so saving to disk directly would never give the same bytes.
         buf = io.BytesIO()
@@ -171,7 +184,15 @@ class RewardEnsemble(nn.Module):
                 f"{path}: field 'input_dim' is {blob['input_dim']}, the task's "
                 f"observation + action size is {input_dim}"
             )
-        model = cls(int(blob["input_dim"]), tuple(blob["hidden"]), int(blob["ensemble_size"]))
+        ending = blob.get("ending_steps", 0)  # files written before the field: per step
+        if not isinstance(ending, int) or isinstance(ending, bool) or ending < 0:
+            raise DataError(f"{path}: field 'ending_steps' is {ending!r}: not an integer >= 0")
+        model = cls(
+            int(blob["input_dim"]),
+            tuple(blob["hidden"]),
+            int(blob["ensemble_size"]),
+            ending_steps=ending,
+        )
         if not isinstance(blob.get("state_dict"), dict):
             raise DataError(f"{path}: reward model field 'state_dict' is missing or not a mapping")
         _check_finite(blob["state_dict"], path)
@@ -248,13 +269,34 @@ class FitResult:
     n_val: int
 
 
+def step_weights(mask: np.ndarray, ending_steps: int) -> np.ndarray:
+    """How many times each row of ``[Q, k]`` segments counts in a segment's return.
+
+    ``ending_steps`` 0: every row once, absorbing ones included (the absorbing state pays per
+    step). ``n`` > 0: real steps once; the first absorbing row after a real step (the terminal
+    transition inside the window) ``n`` times; every other absorbing row 0, so a window that
+    starts after the ending (a tail window) earns nothing there, as the env pays nothing after
+    an ending. This is the env's own shape on LunarLander (a one-off +-100 at the end), which a
+    [-1, 1] reward per step cannot hold. A window whose last row is the terminal step has no
+    absorbing row to score the ending from: its ending is not counted (one window in ``k``).
+    """
+    mask = np.asarray(mask, dtype=np.float32)
+    if not ending_steps:
+        return np.ones_like(mask)
+    absorbing = mask < 0.5
+    after_real = np.zeros_like(absorbing)
+    after_real[:, 1:] = absorbing[:, 1:] & ~absorbing[:, :-1]
+    return (mask + ending_steps * after_real).astype(np.float32)
+
+
 def segment_returns(model: RewardEnsemble, seg: Segments, members: bool = False) -> torch.Tensor:
-    """Summed rewards of each segment, absorbing steps included: ``[Q]`` (``[E, Q]`` with
-    ``members=True``)."""
+    """Each segment's return, its rows weighted by :func:`step_weights`: ``[Q]`` (``[E, Q]``
+    with ``members=True``)."""
     q, k, d = seg.obs_act.shape
     x = torch.as_tensor(seg.obs_act.reshape(q * k, d))
     r = model.members(x) if members else model(x)
-    return r.reshape(*r.shape[:-1], q, k).sum(dim=-1)
+    w = torch.as_tensor(step_weights(seg.mask, model.ending_steps))
+    return (r.reshape(*r.shape[:-1], q, k) * w).sum(dim=-1)
 
 
 def distinct_step_returns(model: RewardEnsemble, seg: Segments) -> np.ndarray:
@@ -265,7 +307,8 @@ def distinct_step_returns(model: RewardEnsemble, seg: Segments) -> np.ndarray:
     rounding."""
     q, k, d = seg.obs_act.shape
     rows, inverse = np.unique(seg.obs_act.reshape(q * k, d), axis=0, return_inverse=True)
-    return model.predict(rows)[inverse.reshape(-1)].reshape(q, k).sum(axis=1)
+    r = model.predict(rows)[inverse.reshape(-1)].reshape(q, k)
+    return (r * step_weights(seg.mask, model.ending_steps)).sum(axis=1)
 
 
 def preference_accuracy(
@@ -317,6 +360,8 @@ def fit_reward_model(
     )
     xa = torch.as_tensor(ta.obs_act)
     xb = torch.as_tensor(tb.obs_act)
+    wa = torch.as_tensor(step_weights(ta.mask, model.ending_steps))
+    wb = torch.as_tensor(step_weights(tb.mask, model.ending_steps))
     lab = torch.as_tensor(tl, dtype=torch.float32)
     w_all = torch.as_tensor(boot)
     model.train()
@@ -331,7 +376,7 @@ def fit_reward_model(
             k = xa.shape[1]
             x = torch.cat([xa[b], xb[b]]).reshape(-1, xa.shape[-1])
             r = model.members(x).reshape(model.ensemble_size, 2, len(b), k)
-            ra, rb = r[:, 0].sum(-1), r[:, 1].sum(-1)
+            ra, rb = (r[:, 0] * wa[b]).sum(-1), (r[:, 1] * wb[b]).sum(-1)
             loss = bradley_terry_loss(ra, rb, lab[b], w_all[:, b], config.noise_prob)
             opt.zero_grad()
             loss.backward()

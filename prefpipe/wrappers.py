@@ -35,6 +35,11 @@ class RewardFn(Protocol):
         """Reward ``[B]`` of one absorbing step after each terminal observation."""
         ...
 
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
+        """Reward ``[B]`` paid once, on the terminal transition into each terminal observation
+        (on top of the step's own reward and the absorbing steps after it)."""
+        ...
+
 
 @dataclass(frozen=True)
 class EnvReward:
@@ -46,6 +51,9 @@ class EnvReward:
         return self.scale * env_reward
 
     def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        return np.zeros(len(terminal_obs), dtype=np.float32)
+
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
         return np.zeros(len(terminal_obs), dtype=np.float32)
 
 
@@ -66,14 +74,28 @@ class LearnedReward:
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
         return self.model.predict(reward_inputs(obs, act, 0.0), bfloat16=self.bfloat16)
 
-    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+    def _absorbing_inputs(self, terminal_obs: np.ndarray) -> np.ndarray:
         act_dim = self.model.input_dim - terminal_obs.shape[1] - 1
         act = np.zeros((len(terminal_obs), act_dim), dtype=np.float32)
-        x = reward_inputs(terminal_obs, act, 1.0)
+        return reward_inputs(terminal_obs, act, 1.0)
+
+    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
+        if self.model.ending_steps:  # the ending is paid once (:meth:`ending`), then 0
+            return np.zeros(len(terminal_obs), dtype=np.float32)
+        x = self._absorbing_inputs(terminal_obs)
         if not self.pessimism:
             return self.model.predict(x, bfloat16=self.bfloat16)
         m = self.model.predict_members(x)
         return (m.mean(axis=0) - self.pessimism * m.std(axis=0)).astype(np.float32)
+
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
+        """``ending_steps`` times the model's output on the absorbing state, as the fit counts
+        it (:func:`prefpipe.reward_model.step_weights`); 0 for a per-step model."""
+        if not self.model.ending_steps:
+            return np.zeros(len(terminal_obs), dtype=np.float32)
+        x = self._absorbing_inputs(terminal_obs)
+        r = self.model.predict(x, bfloat16=self.bfloat16)
+        return (self.model.ending_steps * r).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -98,6 +120,10 @@ class Standardized:
     def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
         return ((self.fn.absorbing(terminal_obs) - self.mean) / self.std).astype(np.float32)
 
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
+        """Scaled, not shifted: a one-off payment is not a step."""
+        return (self.fn.ending(terminal_obs) / self.std).astype(np.float32)
+
 
 @dataclass(frozen=True)
 class AbsorbingCapped:
@@ -119,6 +145,9 @@ class AbsorbingCapped:
 
     def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
         return np.minimum(self.fn.absorbing(terminal_obs), np.float32(self.cap)).astype(np.float32)
+
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
+        return self.fn.ending(terminal_obs)
 
 
 @dataclass(frozen=True)
@@ -149,6 +178,25 @@ class Scalarized:
             r += w * fn.absorbing(terminal_obs)
         return r
 
+    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
+        r = np.zeros(len(terminal_obs), dtype=np.float32)
+        for w, fn in self._terms():
+            r += w * fn.ending(terminal_obs)
+        return r
+
+
+def fixed_horizon_return(fn: RewardFn, ep: Episode, horizon: int | None) -> float:
+    """Undiscounted return of ``fn`` over ``ep`` in the fixed-horizon view (what PPO compares
+    living on against): a terminated episode earns its ending once and the absorbing reward for
+    every step left to the time limit."""
+    total = float(fn(ep.obs, ep.act, ep.env_reward).sum())
+    if ep.terminated and ep.terminal_obs is not None:
+        end = ep.terminal_obs[None]
+        total += float(fn.ending(end)[0])
+        if horizon is not None:
+            total += max(horizon - len(ep.env_reward), 0) * float(fn.absorbing(end)[0])
+    return total
+
 
 def absorbing_tail(gamma: float, remaining: np.ndarray) -> np.ndarray:
     """Discounted count of absorbing steps after a terminal transition, up to the time limit:
@@ -174,8 +222,8 @@ class StepBatch:
     """Steps of the episode so far, this one included."""
 
     def rewards(self, reward_fn: RewardFn, gamma: float, horizon: int | None) -> np.ndarray:
-        """``reward_fn`` on every step, plus, on terminal steps, its absorbing reward for each
-        step left to the time limit (discounted by ``gamma``), ``[T, n_envs]``."""
+        """``reward_fn`` on every step, plus, on terminal steps, its ending and its absorbing
+        reward for each step left to the time limit (discounted by ``gamma``), ``[T, n_envs]``."""
         t, n = self.env_reward.shape
         r = np.asarray(
             reward_fn(
@@ -188,9 +236,9 @@ class StepBatch:
         if self.terminal.any():
             rows, cols = np.nonzero(self.terminal)
             remaining = (np.inf if horizon is None else horizon) - self.length[rows, cols]
-            r[rows, cols] += absorbing_tail(gamma, remaining) * reward_fn.absorbing(
-                self.terminal_obs[rows, cols]
-            )
+            terminal_obs = self.terminal_obs[rows, cols]
+            r[rows, cols] += absorbing_tail(gamma, remaining) * reward_fn.absorbing(terminal_obs)
+            r[rows, cols] += reward_fn.ending(terminal_obs)
         return r
 
 

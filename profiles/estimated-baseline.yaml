@@ -4,7 +4,7 @@
 # evaluate_baseline matter here: compose it into a copy's params.yaml and run
 # `prefpipe repro --jobs 2 evaluate_baseline@lunar-{0,1,2} evaluate_baseline@hopper-{0,1,2}`.
 # Committed results: reports/estimated-baseline/ (its RUN.md says how they were run).
-# Measured variants: docs/experiments/estimated-baseline-2026-12-16.md.
+# Measured variants: research/experiments/estimated-baseline-2026-12-16.md.
 profile: estimated-baseline
 tasks: [lunar, hopper]
 seeds: [0, 1, 2]

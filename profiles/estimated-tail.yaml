@@ -1,4 +1,4 @@
-# Check-5 screen (issue 9: "a competent pi_beta"; docs/experiments/estimated-tail-2026-12-22.md):
+# Check-5 screen (issue 9: "a competent pi_beta"; research/experiments/estimated-tail-2026-12-22.md):
 # profiles/estimated-baseline.yaml with 20% of R^_beta's online queries pitting an ended
 # episode's tail window (its final state held still, every step absorbing) against a live window
 # of another episode at the same step (baseline.tail_fraction; prefpipe.pairs), so that the fit

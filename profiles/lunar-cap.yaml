@@ -3,7 +3,7 @@
 # on pi_beta's real steps on the absorbing state) and the default params otherwise. Seeds 5, 6
 # and 9 ran first (6 and 9 are the two whose sweep crashed in reports/lunar-fresh/), then 7 and 8.
 # The rule, written before the run:
-# docs/experiments/absorbing-cap-2026-12-22.md. Compose it into a copy's params.yaml and run
+# research/experiments/absorbing-cap-2026-12-22.md. Compose it into a copy's params.yaml and run
 # `prefpipe repro --jobs 2`, or `make repro PROFILE=lunar-cap`. Committed results:
 # reports/lunar-cap/ (its RUN.md says how they were run).
 profile: lunar-cap

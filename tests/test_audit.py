@@ -20,6 +20,9 @@ class ObsReward:
     def absorbing(self, terminal_obs):
         return terminal_obs[:, 0].astype(np.float64)
 
+    def ending(self, terminal_obs):
+        return np.zeros(len(terminal_obs))
+
 
 def _episode(n: int, last_reward: float | None, level: float, absorbing: float) -> Episode:
     reward = np.zeros(n, np.float32)

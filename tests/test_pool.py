@@ -22,6 +22,7 @@ ADDED_SINCE_SET: dict[str, object] = {
     "queries.tail_fraction": 0.0,
     "baseline.tail_fraction": 0.0,
     "scratch.tail_fraction": 0.0,
+    "reward_model.ending": "absorbing",
 }
 
 

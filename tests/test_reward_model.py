@@ -15,6 +15,7 @@ from prefpipe.reward_model import (
     preference_accuracy,
     preference_logits,
     segment_returns,
+    step_weights,
 )
 from tests.conftest import smoke_reward_model_config
 
@@ -140,6 +141,58 @@ def test_segment_return_sums_real_and_absorbing_steps() -> None:
         assert float(segment_returns(m, seg)) == pytest.approx(float(r.sum()), rel=1e-5)
 
 
+def test_step_weights_count_an_ending_once_and_no_tail_window() -> None:
+    mask = np.array(
+        [
+            [1, 1, 1, 1],  # live
+            [1, 1, 0, 0],  # ends inside the window
+            [0, 0, 0, 0],  # a tail window: starts after the ending
+        ],
+        np.float32,
+    )
+    np.testing.assert_array_equal(step_weights(mask, 0), np.ones((3, 4)))
+    np.testing.assert_array_equal(
+        step_weights(mask, 10), [[1, 1, 1, 1], [1, 1, 10, 0], [0, 0, 0, 0]]
+    )
+
+
+def test_a_transition_ending_model_pays_its_ending_once_in_fit_and_in_ppo() -> None:
+    """The fit's segment return, the relabelled PPO step and the episode return agree."""
+    from prefpipe.data import Episode
+    from prefpipe.wrappers import LearnedReward, StepBatch, fixed_horizon_return
+
+    m = RewardEnsemble(3, (8,), 2, seed=1, ending_steps=5)
+    obs = np.array([[0.2], [0.4]], np.float32)
+    act = np.zeros((2, 1), np.float32)
+    end = np.array([0.9], np.float32)
+    rows = np.array([[0.2, 0, 0], [0.4, 0, 0], [0.9, 0, 1], [0.9, 0, 1]], np.float32)
+    seg = Segments(
+        rows[None],
+        np.array([[1, 1, 0, 0]], np.float32),
+        np.zeros((1, 4), np.float32),
+        np.zeros((1, 4, 1), np.float32),
+    )
+    r = m.predict(rows)
+    want = float(r[0] + r[1] + 5 * r[2])  # the second absorbing row pays nothing
+    assert float(segment_returns(m, seg)) == pytest.approx(want, rel=1e-5)
+    assert float(distinct_step_returns(m, seg)[0]) == pytest.approx(want, rel=1e-5)
+    fn = LearnedReward(m)
+    np.testing.assert_array_equal(fn.absorbing(end[None]), [0.0])
+    assert float(fn.ending(end[None])[0]) == pytest.approx(5 * float(r[2]), rel=1e-6)
+    ep = Episode(obs, act, np.zeros(2, np.float32), np.zeros((2, 1), np.float32), True, end)
+    assert fixed_horizon_return(fn, ep, horizon=100) == pytest.approx(want, rel=1e-5)
+    batch = StepBatch(
+        obs[:, None],
+        act[:, None],
+        np.zeros((2, 1), np.float32),
+        np.array([[False], [True]]),
+        np.stack([np.zeros(1, np.float32), end])[:, None],
+        np.array([[1], [2]]),
+    )
+    got = batch.rewards(fn, gamma=0.99, horizon=100)[:, 0]
+    np.testing.assert_allclose(got, [r[0], r[1] + 5 * r[2]], rtol=1e-5)
+
+
 def test_save_load_roundtrip_and_bad_files(tmp_path) -> None:
     m = RewardEnsemble(5, (8,), 2, seed=3)
     m.set_normalization(np.random.default_rng(0).normal(3, 2, size=(10, 4, 5)))
@@ -160,6 +213,14 @@ def test_save_load_roundtrip_and_bad_files(tmp_path) -> None:
         RewardEnsemble.load(other)
     with pytest.raises(DataError, match="not found"):
         RewardEnsemble.load(tmp_path / "missing.pt")
+    ended = RewardEnsemble(5, (8,), 2, ending_steps=50)
+    ended.save(tmp_path / "e.pt")
+    assert RewardEnsemble.load(tmp_path / "e.pt").ending_steps == 50
+    blob = torch.load(tmp_path / "e.pt", weights_only=True)
+    blob["ending_steps"] = -1
+    torch.save(blob, tmp_path / "neg.pt")
+    with pytest.raises(DataError, match=r"neg.pt: field 'ending_steps' is -1"):
+        RewardEnsemble.load(tmp_path / "neg.pt")
 
 
 def test_noise_prob_bounds_the_loss_of_a_confident_right_answer() -> None:

@@ -29,7 +29,8 @@ def test_env_baseline_sweeps_on_the_env_reward_itself(smoke_dict: dict, tmp_path
 def test_estimated_baseline_sweeps_on_r_beta_hat(smoke_dict: dict, tmp_path: Path) -> None:
     params = _params(smoke_dict, "estimated")
     dim = input_dim(get_task("lunar"), params.task_config("lunar"))
-    new_model(params, dim, seed=0).save(tmp_path / "rb.pt", meta={"task": "lunar", "kind": "beta"})
+    model = new_model(params, params.task_config("lunar"), dim, seed=0)
+    model.save(tmp_path / "rb.pt", meta={"task": "lunar", "kind": "beta"})
     fn = baseline_term(params, "lunar", tmp_path / "rb.pt")
     assert isinstance(fn, LearnedReward)
     assert fn.pessimism == params.sweep.pessimism
@@ -57,6 +58,9 @@ def test_absorbing_cap_holds_endings_at_or_below_the_mean_live_step(rollouts) ->
 
         def absorbing(self, terminal_obs):
             return np.where(terminal_obs[:, 0] > 0, 5.0, -5.0).astype(np.float32)
+
+        def ending(self, terminal_obs):
+            return np.zeros(len(terminal_obs), np.float32)
 
     fn = absorbing_capped(Ending(), rollouts)
     assert isinstance(fn, AbsorbingCapped)

@@ -28,6 +28,9 @@ class Const:
     def absorbing(self, terminal_obs):
         return np.full(len(terminal_obs), self.absorbing_value, np.float32)
 
+    def ending(self, terminal_obs):
+        return np.zeros(len(terminal_obs), np.float32)
+
 
 def test_scalarized_reward_is_the_omega_weighted_sum() -> None:
     obs = np.zeros((4, 3), np.float32)
@@ -199,11 +202,16 @@ def test_standardized_reward_has_mean_0_std_1_on_its_data_and_shifts_absorbing_a
         def absorbing(self, t):
             return np.full(len(t), 0.7)
 
+        def ending(self, t):
+            return np.full(len(t), 2.0)
+
     std = Standardized.fitted(Linear(), obs, act)
     r = std(obs, act, np.zeros(500, np.float32))
     assert abs(float(r.mean())) < 1e-5 and float(r.std()) == pytest.approx(1.0, rel=1e-4)
     # Absorbing steps move with the same shift and scale: (0.7 - mean) / std.
     assert std.absorbing(obs[:2])[0] == pytest.approx((0.7 - std.mean) / std.std, rel=1e-5)
+    # A one-off ending is scaled, not shifted: 2.0 / std, not (2.0 - mean) / std.
+    assert std.ending(obs[:2])[0] == pytest.approx(2.0 / std.std, rel=1e-5)
 
 
 def test_pessimism_lowers_the_absorbing_value_by_k_member_std() -> None:

@@ -9,14 +9,13 @@ import numpy as np
 import pandas as pd
 
 from prefpipe.config import Params
-from prefpipe.data import Episode
 from prefpipe.filmstrip import render_filmstrip
 from prefpipe.pipeline.items import SweepItem
 from prefpipe.pipeline.models import horizon, learned_reward_fn, load_reward
 from prefpipe.pipeline.rollouts import run_policy
 from prefpipe.recording import record_episodes
 from prefpipe.tasks import get_task
-from prefpipe.wrappers import LearnedReward, RewardFn, episode_returns
+from prefpipe.wrappers import LearnedReward, episode_returns, fixed_horizon_return
 
 
 def evaluate_policy(
@@ -50,7 +49,7 @@ def evaluate_policy(
         series = {}
         for name, fn in (("learned_human", r_human), ("learned_baseline", r_beta)):
             series[f"{name}_reward"] = fn(ep.obs, ep.act, ep.env_reward)
-            row[f"{name}_return"] = learned_return(fn, ep, limit)
+            row[f"{name}_return"] = fixed_horizon_return(fn, ep, limit)
         learned.append(series)
         per_ep.append(row)
     df = pd.DataFrame(per_ep)
@@ -80,13 +79,3 @@ def evaluate_policy(
             env_kwargs=cfg.env_kwargs,
         )
     return result
-
-
-def learned_return(fn: RewardFn, ep: Episode, horizon: int | None) -> float:
-    """Undiscounted return of a learned reward over an episode in the fixed-horizon view: a
-    terminated episode earns the absorbing reward for every step left to the time limit."""
-    total = float(fn(ep.obs, ep.act, ep.env_reward).sum())
-    if ep.terminated and horizon is not None and ep.terminal_obs is not None:
-        left = max(horizon - len(ep.env_reward), 0)
-        total += left * float(fn.absorbing(ep.terminal_obs[None])[0])
-    return total

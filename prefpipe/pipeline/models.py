@@ -16,9 +16,12 @@ REWARD_BETA_FILE = "reward_beta.pt"
 """In a baseline folder: the tanh baseline reward model R^_beta."""
 
 
-def new_model(params: Params, input_dim: int, seed: int) -> RewardEnsemble:
+def new_model(params: Params, cfg: TaskConfig, input_dim: int, seed: int) -> RewardEnsemble:
+    """A new reward ensemble for a task (``reward_model.ending``: its ending counts as one
+    segment of ``cfg.segment_length`` steps, or per absorbing step)."""
     rm = params.reward_model
-    return RewardEnsemble(input_dim, rm.hidden, rm.ensemble_size, seed=seed)
+    ending = cfg.segment_length if rm.ending == "transition" else 0
+    return RewardEnsemble(input_dim, rm.hidden, rm.ensemble_size, seed=seed, ending_steps=ending)
 
 
 def input_dim(task: Task, cfg: TaskConfig) -> int:

@@ -62,7 +62,7 @@ def train_from_scratch(
     task = get_task(task_name)
     cfg = params.task_config(task_name)
     rng = np.random.default_rng(seed)
-    reward = new_model(params, input_dim(task, cfg), seed)
+    reward = new_model(params, cfg, input_dim(task, cfg), seed)
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
     model = make_ppo(venv, cfg.ppo, seed)
     seed_envs(venv, seed)

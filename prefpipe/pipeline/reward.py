@@ -45,7 +45,7 @@ def fit_human_reward(
     a, b = query_segments(rollouts, joined, cfg.segment_length)
     labels = joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32)
     fit_seed = params.reward_model.seed + seed
-    model = new_model(params, rollouts.input_dim, fit_seed)
+    model = new_model(params, cfg, rollouts.input_dim, fit_seed)
     res = fit_reward_model(
         model,
         a,
@@ -86,7 +86,7 @@ def refit_baseline_reward(
     rm = params.reward_model
     fresh = params.task_config(task_name).baseline_reward == "env"
     if fresh:
-        model = new_model(params, rollouts.input_dim, seed)
+        model = new_model(params, params.task_config(task_name), rollouts.input_dim, seed)
     else:
         model = load_reward(baseline_dir / REWARD_BETA_FILE, params, task_name)
     if rm.beta_refit_queries == 0:  # params validation: only with ``estimated``

@@ -77,7 +77,7 @@ def annealed_learning_rate(model: PPO, total_steps: int) -> Iterator[None]:
     rate first, ``1/K`` of it last, as CleanRL's ``anneal_lr``. The sweep's policy is its last
     iterate; with a constant rate a late update could move it anywhere (Hopper's Omega_H = 1 at
     seed 2 of ce41a67 collapsed in its last 20k steps;
-    docs/experiments/sweep-lr-anneal-2026-12-24.md). On leaving, the model and its optimizer are
+    research/experiments/sweep-lr-anneal-2026-12-24.md). On leaving, the model and its optimizer are
     back at the constant rate, which the saved policy states (and its loader checks).
 
     SB3's own schedules read the progress of each ``learn`` call, and the sweep calls ``learn``

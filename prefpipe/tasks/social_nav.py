@@ -14,7 +14,7 @@ Omega_H = 1). Our definitions, from the env's ``info`` (see
   progress toward the goal per step). At 1.0 a 2.5 s segment's R_p (about 4.5 at the intensity
   of 0.18 a goal-seeking robot sees) is comparable to its progress term (about 2-4); with 0.25
   we measured no change of the metric with Omega_H, and at 1.0 R_p decided 17% of the strict
-  labels, so params.yaml uses 3.0 (a third; docs/experiments/social-nav-2026-12-16.md). It also
+  labels, so params.yaml uses 3.0 (a third; research/experiments/social-nav-2026-12-16.md). It also
   means a whole 300-step episode spent at full intensity inside the humans' force field would
   outweigh the two goals (20): an oracle this strong can prefer lingering near people, which is
   why the report shows success rate and time to goal next to the metric.

@@ -1,5 +1,5 @@
 #!/bin/bash
-# One task-seed chain of the tail-sweep screen (docs/experiments/tail-sweep-2026-12-22.md):
+# One task-seed chain of the tail-sweep screen (research/experiments/tail-sweep-2026-12-22.md):
 # dvc.yaml's stage commands for make_queries, label, fit_reward, sweep and evaluate at Omega_H 1.
 set -euo pipefail
 t=$1; s=$2
