@@ -237,11 +237,11 @@ def pool(
                 shutil.copy2(c.src, dst)
                 copied += 1
             elif partial and not c.rel.startswith("media/"):
-                missing.append(str(c.src))
+                missing.append(_shown(c.src))
         provenance = {
-            "params": params_label or str(params_path),
+            "params": params_label or _shown(params_path),
             "sources": [
-                {"dir": str(s.root), "seeds": list(s.seeds), "params": str(s.params_path)}
+                {"dir": _shown(s.root), "seeds": list(s.seeds), "params": _shown(s.params_path)}
                 for s in sources
             ],
             "human_seed": params.human.seed,
@@ -275,3 +275,12 @@ def _build(params: Params) -> dict[str, Any]:
     )
     write_metrics(result.metrics, "metrics/report.json")
     return result.metrics
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the working directory when it lies inside it (a committed set then
+    names no machine-local folder), else as given."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)

@@ -53,7 +53,8 @@ def _bad(d: dict, msg: str) -> str:
 
 def test_the_profiles_are_the_ones_the_readme_names() -> None:
     readme = (ROOT / "README.md").read_text()
-    assert {"default", "smoke", "paper", "reproduction", "estimated-baseline"} <= set(PROFILES)
+    # profiles/ holds the product's profiles only; experiments' are in research/profiles/
+    assert set(PROFILES) == {"default", "smoke", "paper", "reproduction"}
     assert [p for p in PROFILES if f"profiles/{p}.yaml" not in readme] == []
 
 

@@ -14,7 +14,9 @@ from prefpipe.pool import PoolError, Source, pool
 from stages.cli import build
 
 ROOT = Path(__file__).resolve().parents[1]
-SET = ROOT / "reports" / "seeds-hopper-social"  # a committed result set: 3 seeds, 2 tasks
+# Social navigation's items of a result set of the default params at seeds 0-2 (research record:
+# seeds-hopper-social), kept as test data: 3 seeds, their params and checks.
+SET = ROOT / "tests" / "data" / "pool-set"
 # Keys params.yaml gained after SET ran, with the value that behaves as the code did then (every
 # key is required, so a set's own params.yaml fails to load once a key is added).
 ADDED_SINCE_SET: dict[str, object] = {

@@ -1,0 +1,70 @@
+"""The README's Table I: a result set's evaluation metrics as one Markdown table.
+
+``python -m prefpipe.summary_table reports/reproduction`` prints it; tests/test_summary_table.py
+checks that the README holds exactly what this prints for the committed acceptance run, so the
+README's figures come from metrics, never from a hand. Means over the set's seeds (those its
+params.yaml names), 50 deterministic evaluation episodes per policy and seed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+TASK_COLUMNS: dict[str, tuple[tuple[str, str, float, str], ...]] = {
+    # task: (column title, metrics key, scale, format)
+    "lunar": (("LunarLander right of pad (%)", "metric", 1.0, "{:.1f}"),
+              ("landed (%)", "success_mean", 100.0, "{:.0f}")),
+    "hopper": (("Hopper torso height (m)", "metric", 1.0, "{:.3f}"),
+               ("falls (%)", "crash_mean", 100.0, "{:.0f}")),
+    "social_nav": (("social nav SFM intensity", "metric", 1.0, "{:.3f}"),
+                   ("success (%)", "success_mean", 100.0, "{:.0f}")),
+}  # fmt: skip
+"""The columns of each task: its preference metric and the ending that says the task is done."""
+
+
+def _mean(files: Sequence[Path], key: str) -> float | None:
+    values = []
+    for f in files:
+        if not f.is_file():
+            return None
+        v = json.loads(f.read_text()).get(key)
+        if v is None:
+            return None
+        values.append(float(v))
+    return float(np.mean(values)) if values else None
+
+
+def summary_table(result_set: Path) -> str:
+    """Rows pi_beta and each Omega_H of the set's params, a column pair per task it ran."""
+    params = yaml.safe_load((result_set / "params.yaml").read_text())
+    seeds, omegas = params["seeds"], params["omegas"]
+    tasks = [t for t in TASK_COLUMNS if t in params["tasks"]]
+    m = result_set / "metrics"
+    rows = [("π<sub>β</sub>", lambda t, s: m / "evaluate_baseline" / f"{t}-{s}.json")]
+    for w in omegas:
+        rows.append(
+            (f"Ω<sub>H</sub> = {w:g}", lambda t, s, w=w: m / "evaluate" / f"{t}-{float(w)}-{s}.json")
+        )
+    head = ["policy", *[title for t in tasks for title, *_ in TASK_COLUMNS[t]]]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, path in rows:
+        cells = [name]
+        for t in tasks:
+            files = [path(t, s) for s in seeds]
+            for _, key, scale, fmt in TASK_COLUMNS[t]:
+                v = _mean(files, key)
+                cells.append("—" if v is None else fmt.format(scale * v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit("usage: python -m prefpipe.summary_table RESULT_SET")
+    sys.stdout.write(summary_table(Path(sys.argv[1])))
