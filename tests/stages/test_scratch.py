@@ -52,7 +52,8 @@ def test_scratch_trains_on_the_teachers_reward_from_a_random_policy(workdir: Pat
     s = params["scratch"]
     m = json.loads((d / "metrics" / "scratch" / "lunar-0.json").read_text())
     assert m["queries"] == _scheduled_queries(params, "lunar") == s["online"]["max_queries"]
-    assert m["steps"] >= params["task"]["lunar"]["baseline_steps"] and m["wall_seconds"] >= 0
+    assert m["steps"] >= params["task"]["lunar"]["baseline_steps"]
+    assert 0 < m["ppo_seconds"] + m["fit_seconds"] <= m["wall_seconds"] + 0.05  # parts fit in it
     assert m["teacher"] == params["label"]["teacher"] and 0 <= m["final_val_accuracy"] <= 1
     assert {"ppo_seconds", "fit_seconds", "last50_oracle_return", "last50_env_return"} <= m.keys()
 

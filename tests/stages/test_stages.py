@@ -19,7 +19,8 @@ def test_each_stage_writes_its_outputs_and_metrics(pipeline: Path) -> None:
     assert (d / "baseline" / "policy.json").exists()
     assert (d / "baseline" / "reward_beta.pt").exists()
     for m in ("m_base", "m_roll", "m_q", "m_l", "m_fit"):
-        assert json.loads((d / f"{m}.json").read_text())["wall_seconds"] >= 0
+        wall = json.loads((d / f"{m}.json").read_text())["wall_seconds"]
+        assert 0 < wall < 3600, (m, wall)  # timed, not a default of 0 or a clock read twice
     assert json.loads((d / "m_q.json").read_text())["queries"] == 20
     assert json.loads((d / "m_l.json").read_text())["labels"] == 20
 
@@ -233,6 +234,8 @@ def test_task_not_in_params_and_bad_params_file(pipeline: Path, tmp_path: Path) 
         d / "q.parquet",
         "--human",
         d / "human",
+        "--hits",
+        d / "hits",
         "--out",
         tmp_path / "l.parquet",
         "--metrics",
@@ -300,6 +303,8 @@ def test_missing_input_file_fails_before_work(tmp_path: Path) -> None:
         tmp_path / "q.parquet",
         "--human",
         tmp_path,
+        "--hits",
+        tmp_path / "hits",
         "--out",
         tmp_path / "l.parquet",
         "--metrics",
@@ -331,10 +336,31 @@ def test_human_answers_become_the_labels_and_are_compared(pipeline: Path, tmp_pa
     ]
     rows.append(dict(rows[0], AssignmentId="A-rej", AssignmentStatus="Rejected"))
     rows.append(dict(rows[1], AssignmentId="A-unk", **{"Input.query_id": 999}))
-    pd.DataFrame(rows).to_csv(human / "Batch_1_batch_results.csv", index=False)
     params = yaml.safe_load((d / "params.yaml").read_text())
     params["task"]["lunar"]["label_source"] = "human"
+    params["human"]["render_rounds"] = [0, 1]  # every query published: answers to 0-9 count
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    res = run(
+        "export-hits",
+        "--params",
+        tmp_path / "params.yaml",
+        "--task",
+        "lunar",
+        "--queries",
+        d / "q.parquet",
+        "--out",
+        tmp_path / "hits",
+        "--metrics",
+        tmp_path / "m_hits.json",
+    )
+    assert res.exit_code == 0, res.output
+    hits = pd.concat([pd.read_csv(tmp_path / "hits" / f"round{r}.csv") for r in (0, 1)])
+    shown = hits.set_index("query_id")
+    for r in rows:
+        if r["Input.query_id"] in shown.index:
+            r["Input.video_left_url"] = shown.loc[r["Input.query_id"], "video_left_url"]
+            r["Input.video_right_url"] = shown.loc[r["Input.query_id"], "video_right_url"]
+    pd.DataFrame(rows).to_csv(human / "Batch_1_batch_results.csv", index=False)
     out = tmp_path / "labels"
     res = run(
         "label",
@@ -353,6 +379,8 @@ def test_human_answers_become_the_labels_and_are_compared(pipeline: Path, tmp_pa
         d / "q.parquet",
         "--human",
         human,
+        "--hits",
+        tmp_path / "hits",
         "--out",
         out,
         "--metrics",
@@ -429,6 +457,8 @@ def test_human_source_without_answers_is_one_clear_error(pipeline: Path, tmp_pat
         d / "q.parquet",
         "--human",
         d / "human",
+        "--hits",
+        d / "hits",
         "--out",
         tmp_path / "labels",
         "--metrics",
