@@ -212,6 +212,8 @@ stages:
         - prefpipe/human/__init__.py
         - prefpipe/human/answers.py
         - prefpipe/human/hits.py
+        - prefpipe/human/published.py
+        - prefpipe/human/store.py
         - prefpipe/io.py
         - prefpipe/pairs.py
         - prefpipe/pipeline/__init__.py
@@ -246,7 +248,8 @@ stages:
       python -m stages.cli label make --params params.yaml --task ${item.task} --seed ${item.seed}
       --rollouts data/rollouts/${item.task}-${item.seed}.npz
       --queries data/queries/${item.task}-${item.seed}.parquet
-      --human data/human/${item.task} --out data/labels/${item.task}-${item.seed}
+      --human data/human/${item.task} --hits data/hits/${item.task}
+      --out data/labels/${item.task}-${item.seed}
       --labels-file labels.parquet
       --metrics reports/metrics/label/${item.task}-${item.seed}.json
     deps:
@@ -258,8 +261,12 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/human/assignments.py
       - prefpipe/human/batch.py
+      - prefpipe/human/hits.py
       - prefpipe/human/mturk.py
+      - prefpipe/human/published.py
+      - prefpipe/human/store.py
       - prefpipe/io.py
+      - prefpipe/keep.py
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
@@ -280,6 +287,7 @@ stages:
       - data/rollouts/${item.task}-${item.seed}.npz
       - data/queries/${item.task}-${item.seed}.parquet
       - data/human/${item.task}
+      - data/hits/${item.task}
     params:
       - label
       - human.aggregate
@@ -349,6 +357,7 @@ stages:
       - prefpipe/human/__init__.py
       - prefpipe/human/answers.py
       - prefpipe/io.py
+      - prefpipe/keep.py
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
@@ -418,6 +427,7 @@ stages:
       - prefpipe/human/__init__.py
       - prefpipe/human/answers.py
       - prefpipe/io.py
+      - prefpipe/keep.py
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
@@ -504,6 +514,7 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/human/hits.py
       - prefpipe/io.py
+      - prefpipe/keep.py
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
@@ -568,6 +579,7 @@ stages:
       - prefpipe/human/answers.py
       - prefpipe/human/hits.py
       - prefpipe/io.py
+      - prefpipe/keep.py
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py

@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 
+from prefpipe.keep import previous_outputs_kept
 from prefpipe.pipeline.evaluate import evaluate_policy
 from prefpipe.pipeline.items import SweepItem, sweep_item
 
@@ -18,6 +19,7 @@ from .common import (
     SeedOpt,
     TaskOpt,
     load,
+    progress,
     run_stage,
     stage_errors,
 )
@@ -42,7 +44,7 @@ def main(
     params: ParamsOpt = PARAMS,
 ) -> None:
     """Metrics JSON at METRICS and a Rerun recording at RECORDING."""
-    with stage_errors():
+    with previous_outputs_kept([metrics], progress), stage_errors():
         p = load(params, task)
         item = (
             SweepItem(task, None, seed)

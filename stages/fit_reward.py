@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from prefpipe.keep import previous_outputs_kept
 from prefpipe.pipeline.reward import fit_human_reward
 
 from .common import (
@@ -15,6 +16,7 @@ from .common import (
     SeedOpt,
     TaskOpt,
     load,
+    progress,
     run_stage,
     stage_errors,
 )
@@ -37,7 +39,7 @@ def main(
 ) -> None:
     """R^_H at OUT and R^_beta as the sweep mixes it at OUT_BETA (torch state dicts); held-out
     accuracy and the learned-reward audit in METRICS."""
-    with stage_errors():
+    with previous_outputs_kept([metrics], progress), stage_errors():
         p = load(params, task)
         run_stage(
             f"fit_reward@{task}-{seed}",

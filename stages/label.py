@@ -3,10 +3,12 @@ labelling page, `prefpipe label serve`, is stages/label_serve.py)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from prefpipe.keep import previous_outputs_kept
 from prefpipe.pipeline.labels import label_queries
 
 from .common import (
@@ -18,6 +20,7 @@ from .common import (
     SeedOpt,
     TaskOpt,
     load,
+    progress,
     run_stage,
     stage_errors,
 )
@@ -35,13 +38,17 @@ def make(
     rollouts: InFile,
     queries: InFile,
     human: InDir,
+    hits: Annotated[
+        Path, typer.Option(file_okay=False, help="the export's HIT input CSVs (round<r>.csv)")
+    ],
     out: OutPath,
     labels_file: Annotated[str, typer.Option(help="name of the labels table inside OUT")],
     metrics: OutPath,
     params: ParamsOpt = PARAMS,
 ) -> None:
-    """Oracle labels, human answers from HUMAN/*.csv, rejects, and the labels to fit, in OUT."""
-    with stage_errors():
+    """Oracle labels, human answers from HUMAN/*.csv to the HITs published in HITS, rejects,
+    and the labels to fit, in OUT."""
+    with previous_outputs_kept([metrics], progress), stage_errors():
         p = load(params, task)
         run_stage(
             f"label@{task}-{seed}",
@@ -53,6 +60,7 @@ def make(
             rollouts,
             queries,
             human,
+            hits,
             out,
             labels_file,
         )

@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 
+from prefpipe.keep import previous_outputs_kept
 from prefpipe.pipeline.items import sweep_item
 from prefpipe.pipeline.sweep import train_sweep_policy
 
@@ -46,7 +47,7 @@ def main(
 
     R_beta is the reward the baseline policy trained on: the env reward, or R^_beta (REWARD_BETA)
     with task.<name>.baseline_reward: estimated."""
-    with stage_errors():
+    with previous_outputs_kept([metrics, curve], progress), stage_errors():
         p = load(params, task)
         item = sweep_item(task, omega_human, seed)
         run_stage(

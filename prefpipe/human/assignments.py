@@ -9,7 +9,9 @@ of one AssignmentId (rows with a wrong field count or an empty AssignmentId take
    copied line): the first row read is used, the others are rejected as its duplicates.
 2. Otherwise the newest row is used: the one with the latest of SubmitTime / ApprovalTime /
    RejectionTime (compared when every row has one), then the file modified last. The others are
-   rejected as superseded by it, and the rejects table names the row that superseded them.
+   rejected as superseded by it; the rejects table names the row that superseded each and the
+   rule that decided between the two (a later time, or, with equal or missing times, a file
+   modified later).
 3. When neither tells (equal times, equal modification times, or one file), every row of the
    assignment is rejected: an answer whose status is unknown is not used.
 
@@ -59,21 +61,47 @@ def _latest(row: dict[str, str]) -> datetime | None:
     return max(times) if times else None
 
 
-def _newest(records: Sequence[Record], idx: list[int]) -> tuple[int | None, str]:
-    """The newest row of ``idx`` and what decided it, or None when nothing tells."""
+def _newest(records: Sequence[Record], idx: list[int]) -> tuple[int | None, bool]:
+    """The newest row of ``idx`` (None when nothing tells), and whether the times were
+    compared (every row has one)."""
     rows = {i: records[i].row or {} for i in idx}
     cands = list(idx)
     latest = {i: _latest(rows[i]) for i in cands}
-    if all(t is not None for t in latest.values()):
+    timed = all(t is not None for t in latest.values())
+    if timed:
         top = max(t for t in latest.values() if t is not None)
         cands = [i for i in cands if latest[i] == top]
         if len(cands) == 1:
-            return cands[0], f"its latest time {top.isoformat()} is the newest"
+            return cands[0], timed
     top_ns = max(records[i].mtime_ns for i in cands)
     cands = [i for i in cands if records[i].mtime_ns == top_ns]
-    if len(cands) == 1:
-        return cands[0], "its file was modified last"
-    return None, ""
+    return (cands[0] if len(cands) == 1 else None), timed
+
+
+def _latest_named(row: dict[str, str]) -> tuple[datetime, str] | None:
+    """The latest time of a row and its column (the first such column on a tie)."""
+    named = [(t, c) for c in TIME_COLUMNS if (t := parse_time(row.get(c, ""))) is not None]
+    if not named:
+        return None
+    top = max(t for t, _ in named)
+    return next((t, c) for t, c in named if t == top)
+
+
+def _why_newer(records: Sequence[Record], used: int, i: int, timed: bool) -> str:
+    """The rule that put row ``used`` above row ``i``: the later time, else the later file."""
+    t_used = _latest_named(records[used].row or {})
+    t_i = _latest_named(records[i].row or {})
+    if timed and t_used is not None and t_i is not None:
+        if t_used[0] > t_i[0]:
+            return (
+                f"its {t_used[1]} {t_used[0].isoformat()} is later than this row's {t_i[1]} "
+                f"{t_i[0].isoformat()}"
+            )
+        return (
+            f"both rows' latest time is {t_i[0].isoformat()}; its file was modified after this "
+            "row's file"
+        )
+    return "not every row of the assignment has a time; its file was modified after this row's"
 
 
 def resolve_assignments(records: Sequence[Record]) -> Resolution:
@@ -104,7 +132,7 @@ def resolve_assignments(records: Sequence[Record]) -> Resolution:
                     where,
                 )
         else:
-            used, why = _newest(records, idx)
+            used, timed = _newest(records, idx)
             if used is None:
                 seen = ", ".join(
                     f"{rows[i]['AssignmentStatus'].strip()!r} in {records[i].where}" for i in idx
@@ -119,6 +147,7 @@ def resolve_assignments(records: Sequence[Record]) -> Resolution:
                 status = rows[used]["AssignmentStatus"].strip()
                 for i in idx:
                     if i != used:
+                        why = _why_newer(records, used, i, timed)
                         not_used[i] = Verdict(
                             f"superseded by {records[used].where} (AssignmentStatus "
                             f"{status[:40]!r}; {why})",

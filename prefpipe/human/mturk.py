@@ -21,6 +21,10 @@ not rows). A row is rejected when:
 - its ``AssignmentId`` or ``WorkerId`` is empty;
 - its query id is not an integer or not in the query table;
 - its ``Input.task`` is not the task being imported;
+- it does not answer a published HIT (:mod:`prefpipe.human.published`): its query id is in no
+  HIT input CSV of the export, or one of its ``Input.*`` values (task, clip URLs) is not the
+  published row's; a row of the local labelling page must answer a query of the round the page
+  served, with the page's clip URLs;
 - its answer is empty, unknown or unparseable;
 - its worker already answered the same query in an accepted row: the later answer is rejected.
 
@@ -58,6 +62,7 @@ from prefpipe.human.answers import (
 )
 from prefpipe.human.assignments import reject_mark, resolve_assignments
 from prefpipe.human.batch import Record, parse_task_answers, read_answers_csv
+from prefpipe.human.published import Published
 
 Aggregate = Literal["majority", "mean"]
 
@@ -142,6 +147,8 @@ def import_answers(
     queries: pd.DataFrame,
     task: str,
     aggregate: Aggregate = "majority",
+    *,
+    published: Published,
 ) -> ImportResult:
     """Reads answer CSVs, checks every row, and aggregates the accepted answers per query.
 
@@ -153,6 +160,9 @@ def import_answers(
         task: the task name; rows whose ``Input.task`` differs are rejected.
         aggregate: how several answers of one query become one label
             (:func:`aggregate_answers`).
+        published: the HITs the export published
+            (:func:`~prefpipe.human.published.read_published` of ``data/hits/<task>/``); an
+            answer to anything else is rejected.
 
     Returns:
         Labels, accepted answers and rejects (see :class:`ImportResult`).
@@ -177,7 +187,7 @@ def import_answers(
             if i in resolution.not_used:
                 verdict = resolution.not_used[i]
                 raise _Reject(verdict.reason, verdict.superseded_by)
-            row = _check_row(rec, rec.row, known, task, resolution.marked.get(i, ""))
+            row = _check_row(rec, rec.row, known, task, published, resolution.marked.get(i, ""))
             key = (row["WorkerId"], row["query_id"])
             if key in seen_worker_query:
                 raise _Reject(
@@ -209,7 +219,12 @@ def import_answers(
 
 
 def _check_row(
-    rec: Record, row: dict[str, str], known: set[int], task: str, marked_elsewhere: str
+    rec: Record,
+    row: dict[str, str],
+    known: set[int],
+    task: str,
+    published: Published,
+    marked_elsewhere: str,
 ) -> dict[str, Any]:
     """One accepted answer from a record, or :class:`_Reject` with the reason."""
     status = row["AssignmentStatus"].strip()
@@ -233,6 +248,8 @@ def _check_row(
     row_task = row["Input.task"].strip()
     if row_task != task:
         raise _Reject(f"Input.task {row_task[:40]!r} is not {task!r}")
+    if why := published.problem(row, qid, task):
+        raise _Reject(why)
     choice = _answer(row)
     pref_a, pref_b = CHOICE_LABELS[choice]
     return {

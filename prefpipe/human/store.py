@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import threading
 import uuid
 from collections.abc import Sequence
@@ -28,6 +29,21 @@ from prefpipe.human.hits import Side, clip_filename
 def page_clip_url(task: str, query_id: int, side: Side) -> str:
     """The page's URL of one clip (served from its clips folder)."""
     return "/clips/" + quote(clip_filename(task, query_id, side))
+
+
+_PAGE_HIT_ID = re.compile(r"local-(?P<task>.+)-r(?P<round>\d+)-q(?P<query>\d+)")
+
+
+def page_hit_id(task: str, round: int, query_id: int) -> str:
+    """The ``HITId`` of an answer given on the page: ``local-<task>-r<round>-q<query_id>``, so
+    the import knows which round the page served."""
+    return f"local-{task}-r{int(round)}-q{int(query_id):05d}"
+
+
+def parse_page_hit_id(hit_id: str) -> tuple[str, int, int] | None:
+    """``(task, round, query_id)`` of a :func:`page_hit_id`, or None for any other HITId."""
+    m = _PAGE_HIT_ID.fullmatch(hit_id)
+    return (m["task"], int(m["round"]), int(m["query"])) if m else None
 
 
 @dataclass
@@ -87,7 +103,7 @@ class AnswerStore:
             if query_id in done:
                 return False
             row = [
-                f"local-{self.task}-r{self.round}-q{query_id:05d}",
+                page_hit_id(self.task, self.round, query_id),
                 uuid.uuid4().hex,
                 worker,
                 STATUS_SUBMITTED,

@@ -13,6 +13,7 @@ from prefpipe.config import Params
 from prefpipe.data import DataError, Rollouts
 from prefpipe.human.batch import answer_files
 from prefpipe.human.mturk import import_answers
+from prefpipe.human.published import Published, read_published
 from prefpipe.io import atomic_path
 from prefpipe.pairs import query_segments
 from prefpipe.pipeline.items import label_source
@@ -30,6 +31,7 @@ def label_queries(
     rollouts_path: Path,
     queries_path: Path,
     human_dir: Path,
+    hits_dir: Path,
     out_dir: Path,
     labels_file: str,
 ) -> dict[str, Any]:
@@ -40,8 +42,10 @@ def label_queries(
     teacher of ``label.teachers`` on every query: query_id, teacher, pref_a, pref_b),
     ``heuristic.parquet`` (the error-free R_H oracle with the task's ties: what people and
     teachers are compared with), ``human.parquet`` and ``answers.parquet`` (answers imported
-    from every file in ``human_dir``, aggregated per query), ``rejects.csv`` (every input row
-    that was not accepted, with its file, line and reason), and ``labels_file``: the chosen
+    from every file in ``human_dir``, aggregated per query; an answer counts only for a query
+    that the HIT input CSVs in ``hits_dir``, the export's record, published), ``rejects.csv``
+    (every input row that was not accepted, with its file, line and reason), and
+    ``labels_file``: the chosen
     teacher's or the humans' labels, as the task's ``label_source`` says. People label the
     queries of one run seed, ``human.seed``: the other seeds' queries are other segments, so
     they keep the teacher. The metrics hold each teacher's :func:`label_shares`.
@@ -95,7 +99,10 @@ def label_queries(
 
     studied = seed == params.human.seed
     files = answer_files(human_dir) if studied else []  # a file it will not read is an error
-    imported = import_answers(files, queries, task_name, params.human.aggregate)
+    published = read_published(hits_dir) if studied else Published(hits_dir)
+    imported = import_answers(
+        files, queries, task_name, params.human.aggregate, published=published
+    )
     human = imported.labels
     source = label_source(params, task_name, seed)
     if source == "human":
@@ -124,6 +131,7 @@ def label_queries(
         "ties": int((used["pref_a"] == 0.5).sum()),
         "preference_flip_share": float(flipped.sum() / max(int(strict.sum()), 1)),
         "human_files": len(files),
+        "human_published": len(published.hits),
         "human_rows": imported.n_rows,
         "human_accepted": len(imported.answers),
         "human_rejected": len(imported.rejects),

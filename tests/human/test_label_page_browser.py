@@ -10,9 +10,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from prefpipe.human.hits import clip_filename
+from prefpipe.human.hits import clip_filename, write_hit_input_csv
 from prefpipe.human.label_server import make_server
 from prefpipe.human.mturk import import_answers
+from prefpipe.human.published import Published, hit_input_name, read_published
 
 webdriver = pytest.importorskip("selenium.webdriver")
 pytestmark = pytest.mark.skipif(
@@ -21,6 +22,13 @@ pytestmark = pytest.mark.skipif(
 )
 
 TASK = "lunar"
+
+
+def publish(queries: pd.DataFrame, rnd: int, folder: Path) -> Published:
+    """What export_hits publishes for round ``rnd``, read back as the import reads it."""
+    hits = folder / "hits"
+    write_hit_input_csv(queries, "https://example.com/clips", TASK, rnd, hits / hit_input_name(rnd))
+    return read_published(hits)
 
 
 def _browser():
@@ -109,7 +117,7 @@ def test_click_through_a_round_and_import_the_csv(tmp_path: Path) -> None:
         server.shutdown()
         server.server_close()
         thread.join(5)
-    res = import_answers([out], queries, TASK)
+    res = import_answers([out], queries, TASK, published=publish(queries, 0, tmp_path))
     assert len(res.rejects) == 0
     got = res.answers.set_index("query_id")["choice"].to_dict()
     assert got == {0: "left", 1: "cant_tell", 2: "right"}

@@ -20,7 +20,7 @@ import pytest
 
 from prefpipe.data import DataError
 from prefpipe.human.answers import PAGE_CSV_COLUMNS
-from prefpipe.human.hits import clip_filename
+from prefpipe.human.hits import clip_filename, write_hit_input_csv
 from prefpipe.human.label_server import (
     MAX_PAGE_AGE_S,
     LabelServer,
@@ -29,8 +29,16 @@ from prefpipe.human.label_server import (
     make_server,
 )
 from prefpipe.human.mturk import import_answers
+from prefpipe.human.published import Published, hit_input_name, read_published
 
 TASK = "lunar"
+
+
+def publish(queries: pd.DataFrame, rnd: int, folder: Path) -> Published:
+    """What export_hits publishes for round ``rnd``, read back as the import reads it."""
+    hits = folder / "hits"
+    write_hit_input_csv(queries, "https://example.com/clips", TASK, rnd, hits / hit_input_name(rnd))
+    return read_published(hits)
 
 
 @pytest.fixture
@@ -161,7 +169,7 @@ def test_answer_restart_and_import(tmp_path: Path, queries: pd.DataFrame, clips_
     assert all(0 <= w <= elapsed + 1 for w in work[1:])
     assert rows[0]["Input.video_right_url"].endswith(clip_filename(TASK, 0, "b"))
 
-    res = import_answers([out], queries, TASK)
+    res = import_answers([out], queries, TASK, published=publish(queries, 0, tmp_path))
     assert res.rejects.empty
     assert len(res.answers) == 4
     assert res.answers["work_time_s"].tolist() == [float(w) for w in work]
@@ -170,6 +178,44 @@ def test_answer_restart_and_import(tmp_path: Path, queries: pd.DataFrame, clips_
     assert lab.loc[0, "n_answers"] == 2
     assert tuple(lab.loc[1, ["pref_a", "pref_b"]]) == (0.5, 0.5)
     assert tuple(lab.loc[2, ["pref_a", "pref_b"]]) == (0.0, 0.0)
+
+
+def test_page_answers_count_only_for_the_published_round_it_served(
+    tmp_path: Path, queries: pd.DataFrame, clips_dir: Path
+) -> None:
+    out = tmp_path / "local.csv"
+    with running(serve_round(queries, clips_dir, out, rnd=1)) as url:  # round 1: queries 3, 4
+        post(url, worker="alice", query_id="3", choice="left")
+        post(url, worker="alice", query_id="4", choice="right")
+    rows = read_rows(out)
+    # an edited row: it claims the page served round 0, but query 3 was published in round 1
+    edited = dict(rows[0], HITId="local-lunar-r0-q00003", AssignmentId="edited", WorkerId="eve")
+    with open(out, "a", newline="") as f:
+        csv.DictWriter(f, fieldnames=list(PAGE_CSV_COLUMNS)).writerow(edited)
+    only_round0 = publish(queries, 0, tmp_path)
+    res = import_answers([out], queries, TASK, published=only_round0)
+    assert res.answers.empty and len(res.rejects) == 3
+    hits = tmp_path / "hits"
+    assert res.rejects["reason"].tolist() == [
+        f"answered on the local page: round 1 was not published in {hits} (rounds [0])",
+        f"answered on the local page: round 1 was not published in {hits} (rounds [0])",
+        f"answered on the local page: query 3 was not published in round 0 of {hits}",
+    ]
+    both = publish(queries, 1, tmp_path)  # now round 1 is exported too
+    res = import_answers([out], queries, TASK, published=both)
+    assert res.answers["query_id"].tolist() == [3, 4]
+    assert res.rejects["reason"].tolist() == [
+        f"answered on the local page: query 3 was not published in round 0 of {hits}"
+    ]
+    # a page answer whose clip URL is not the page's (an MTurk URL pasted in) is not the page's
+    moved = dict(rows[1], AssignmentId="moved", **{"Input.video_left_url": "https://x/a.mp4"})
+    with open(out, "a", newline="") as f:
+        csv.DictWriter(f, fieldnames=list(PAGE_CSV_COLUMNS)).writerow(moved)
+    res = import_answers([out], queries, TASK, published=both)
+    assert res.rejects["reason"].iloc[-1] == (
+        "Input.video_left_url 'https://x/a.mp4' is not the local page's '/clips/lunar_q00004_a.mp4'"
+    )
+    assert len(res.answers) + len(res.rejects) == res.n_rows == 4
 
 
 def test_bad_answers_are_refused(tmp_path: Path, queries: pd.DataFrame, clips_dir: Path) -> None:
@@ -303,7 +349,7 @@ def test_restart_survives_a_torn_last_line(
         f.write("torn,row")  # a crash mid-write, no newline
     with running(serve_round(queries, clips_dir, out)) as url:
         post(url, worker="alice", query_id="1", choice="right")
-    res = import_answers([out], queries, TASK)
+    res = import_answers([out], queries, TASK, published=publish(queries, 0, tmp_path))
     assert res.answers["query_id"].tolist() == [0, 1]
     assert len(res.rejects) == 1 and "fields" in res.rejects["reason"].iloc[0]
 

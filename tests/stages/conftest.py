@@ -85,6 +85,8 @@ def pipeline(workdir: Path) -> Path:
             d / "q.parquet",
             "--human",
             d / "human",
+            "--hits",
+            d / "hits",
             "--out",
             d / "labels",
             "--labels-file",
