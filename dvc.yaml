@@ -473,8 +473,6 @@ stages:
       - task.${item.task}.preference_weight
       - task.${item.task}.tie_threshold
       - task.${item.task}.env_kwargs
-      - task.${item.task}.sweep_online
-      - task.${item.task}.absorbing_cap
     outs:
       - data/sweep/${item.task}-${item.omega}-${item.seed}
       - reports/metrics/sweep/${item.task}-${item.omega}-${item.seed}.json:

@@ -16,8 +16,8 @@ hits each alike. Variants:
 - ``learned-bf16`` (``--bfloat16``): ``learned`` with the ensemble under bfloat16 autocast
   (``reward_model.bfloat16: true``); slower than float32 on CPUs without bfloat16 units.
 
-All with the sweep's ``sweep.pessimism``. Prints each run and each variant's ratio to ``plain``
-of the medians and of the best runs (noise from other work on the machine only slows a run).
+Prints each run and each variant's ratio to ``plain`` of the medians and of the best runs (noise
+from other work on the machine only slows a run).
 
     python benchmarks/throughput.py [--task lunar|hopper|social_nav|all] [--bfloat16]
         [--steps 65536] [--repeats 3] [--params params.yaml]
@@ -92,7 +92,7 @@ def _run(task_name: str, params_path: str, variant: str, steps: int) -> dict[str
         ens = RewardEnsemble(reward_input_dim(obs_dim, act_dim), rm.hidden, rm.ensemble_size)
         venv, rec = make_venv(task, cfg)
         model = make_ppo(venv, cfg.ppo, seed=0)
-        fn = LearnedReward(ens, params.sweep.pessimism, bfloat16=variant == "learned-bf16")
+        fn = LearnedReward(ens, bfloat16=variant == "learned-bf16")
         model.reward_fn = _EnvRewardBack(fn) if variant == "relabel" else fn
         model.recorder = rec
     seed_envs(venv, 0)
@@ -113,7 +113,7 @@ def _bench(task_name: str, args: argparse.Namespace) -> None:
     cfg, rm = params.task_config(task_name), params.reward_model
     print(
         f"\n{task_name}  PPO: {cfg.ppo}\nreward model: ensemble {rm.ensemble_size} x {rm.hidden}, "
-        f"pessimism {params.sweep.pessimism}; {args.steps} steps a run"
+        f"{args.steps} steps a run"
     )
     variants = [*VARIANTS, *(["learned-bf16"] if args.bfloat16 else [])]
     runs: dict[str, list[dict[str, Any]]] = {v: [] for v in variants}

@@ -29,7 +29,6 @@ from prefpipe.validation import (
     Seq,
     Sizes,
     check,
-    first_error,
     omega_part,
     one_line,
     read_yaml_mapping,
@@ -78,7 +77,8 @@ class TaskConfig(Section):
     noise_hold: Annotated[int, GE1]
     """sample_rollouts holds each action-noise draw for this many steps (1: a fresh draw every
     step). Noise drawn per step averages out over a segment, so a segment-long hold is what lets
-    the labels see what an action dimension is worth (research/experiments/social-nav-2026-12-16.md)."""
+    the labels see what an action dimension is worth
+    (research/experiments/social-nav-2026-12-16.md)."""
     env_kwargs: dict[str, Any]
     baseline_reward: Literal["env", "estimated"]
     """How pi_beta is trained. ``env``: PPO on the env reward R_beta (R^_beta fitted on the side).
@@ -90,16 +90,6 @@ class TaskConfig(Section):
     and the sweep collects no oracle queries online."""
     filmstrip_every: Annotated[int, GE1]
     """The report's filmstrips (paper Figs. 4-5) show every k-th step of an evaluation episode."""
-    absorbing_cap: bool
-    """The sweep's learned rewards pay at most their mean on pi_beta's real steps on the absorbing
-    state, so that no ending (a crash included) pays more than an average step of living on
-    (research/experiments/absorbing-cap-2026-12-22.md)."""
-    sweep_online: dict[str, Any]
-    """Keys of ``sweep.online`` this task's sweep sets otherwise, laid over it ({}: none; see
-    :meth:`Params.sweep_online`). Budgets differ by task because PPO learns in whole rollouts:
-    the sweep's ``update_every_steps`` chunks round up to ``n_envs * n_steps`` steps (LunarLander:
-    32,768 per chunk of 20,000), so the same schedule gives tasks with long rollouts fewer
-    updates, and fewer online queries, in ``sweep_steps``."""
 
 
 _UNIT = rule(lambda v: 0 <= v <= 1, "must be in [0, 1]")
@@ -121,11 +111,6 @@ class OnlineConfig(Section):
     candidates: Annotated[int, GE1]
     """k: with ``disagreement`` or ``entropy``, pairs drawn per pair labelled (>= 2); 1 with
     ``uniform``."""
-    deterministic_share: Annotated[Float, _UNIT]
-    """Share of each update's queries cut from deterministic episodes of the current policy (one
-    per training env, played on envs of their own) instead of the latest training episodes: the
-    behaviour evaluation sees, which the training episodes, played with sampled actions, need not
-    show (a policy that hovers under its action noise may land or crash without it). 0: none."""
 
     @model_validator(mode="after")
     def _candidates_fit_the_selection(self) -> Self:
@@ -144,12 +129,6 @@ class BaselineConfig(Section):
     initial_queries: Annotated[int, GE1]
     """Queries labelled on the random initial policy's rollouts before the first PPO update."""
     online: OnlineConfig
-    tail_fraction: Annotated[Float, UNIT_CO]
-    """Share of this run's queries (initial and online) that pit a terminated episode's tail
-    window against a live window at the same step (:mod:`prefpipe.pairs`); ``queries.
-    tail_fraction`` is the same for the queries cut from pi_beta's rollouts. Kept apart because
-    from a random policy it taught LunarLander's R^_beta that a wreck beats flying
-    (research/experiments/estimated-tail-2026-12-22.md)."""
 
     @model_validator(mode="after")
     def _queries_fit_the_cap(self) -> Self:
@@ -226,8 +205,8 @@ class QueriesConfig(Section):
     """Share of queries that pit a terminated episode's tail window (wholly absorbing) against a
     window with real steps at the same step (:mod:`prefpipe.pairs`): the queries cut from
     pi_beta's rollouts (make_queries, fit_reward's R^_beta) and the sweep's online ones; runs from
-    a random policy have their own (``baseline.tail_fraction``, ``scratch.tail_fraction``).
-    0 draws exactly the queries of a pipeline without it."""
+    a random policy (train_baseline, scratch) draw none. 0 draws exactly the queries of a
+    pipeline without it."""
     pairing: Literal["uniform", "same_time"]
     """``same_time``: the second segment of a query starts at the same step as the first."""
     episode_uniform: bool
@@ -312,9 +291,6 @@ class SweepConfig(Section):
     critic_warmup_steps: Annotated[int, GE0]
     """Env steps of value-function-only training on the new reward before the actor moves (the
     critic of pi_beta knows another reward)."""
-    pessimism: Annotated[Float, GE0]
-    """k: absorbing steps pay the ensemble's mean - k * std, so an ending the models disagree
-    on is not trusted to pay."""
 
 
 class EvaluateConfig(Section):
@@ -426,12 +402,6 @@ class Params(Section):
                 why = f"must be >= 1: task.{name}.baseline_reward env fits R^_beta in fit_reward"
                 n = self.reward_model.beta_refit_queries
                 check(n >= 1, "reward_model.beta_refit_queries", n, why)
-        for name, cfg in self.task.items():
-            try:
-                _overlay(self.sweep.online, cfg.sweep_online)
-            except ValidationError as err:
-                key, value, why = first_error(err)
-                check(False, f"task.{name}.sweep_online.{key}", value, why)
         return self
 
     @property
@@ -440,21 +410,16 @@ class Params(Section):
         return tuple(Omega.from_human(h) for h in self.omegas)
 
     def sweep_online(self, name: str) -> OnlineConfig:
-        """``sweep.online`` with ``task.<name>.sweep_online`` laid over it: the online query
-        schedule of that task's sweep."""
-        return _overlay(self.sweep.online, self.task_config(name).sweep_online)
+        """The online query schedule of task ``name``'s sweep: ``sweep.online``, one for all
+        tasks (an unknown task is an error, as in :meth:`task_config`)."""
+        self.task_config(name)
+        return self.sweep.online
 
     def task_config(self, name: str) -> TaskConfig:
         """Settings of one task, with a clear error for a task missing from params."""
         if name not in self.task:
             raise ParamsError(f"task.{name}: no settings for this task in params")
         return self.task[name]
-
-
-def _overlay(base: OnlineConfig, keys: Mapping[str, Any]) -> OnlineConfig:
-    """``base`` with ``keys`` replacing its values, validated as a whole (raises
-    ValidationError)."""
-    return OnlineConfig.model_validate({**base.model_dump(), **keys})
 
 
 # --- Loading -------------------------------------------------------------------------------

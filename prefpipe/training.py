@@ -7,7 +7,6 @@ the oracle, refit the reward model, repeat until the step budget is spent.
 
 from __future__ import annotations
 
-import copy
 import logging
 import time
 from collections.abc import Callable
@@ -22,7 +21,7 @@ from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from prefpipe.config import OnlineConfig, PPOConfig, RewardModelConfig, TaskConfig
-from prefpipe.data import Episode, Rollouts, Segments
+from prefpipe.data import Rollouts, Segments
 from prefpipe.oracle import PreferenceSource
 from prefpipe.pairs import Pairing, Selection, make_queries, query_segments, select_pairs, take
 from prefpipe.reward_model import FitResult, RewardEnsemble, fit_reward_model
@@ -260,34 +259,6 @@ def collect_episodes(
         obs, _, _, _ = venv.step(action)
 
 
-def play_deterministic(model: PPO, task: Task, cfg: TaskConfig, seed: int) -> Rollouts:
-    """One deterministic episode of ``model``'s current policy per training env
-    (``cfg.ppo.n_envs``), each on an env of its own, env i reset with ``seed + i``; observations
-    normalised with the training envs' statistics, frozen. The training envs are not touched."""
-    n = cfg.ppo.n_envs
-    probe, rec = make_venv(task, cfg, n_envs=n)
-    if isinstance(probe, VecNormalize):
-        trained = model.get_vec_normalize_env()
-        assert trained is not None, "the task normalises observations; the model's env does not"
-        probe.obs_rms = copy.deepcopy(trained.obs_rms)
-        probe.training = False
-    probe.seed(seed)
-    first: list[Episode | None] = [None] * n
-    try:
-        obs = probe.reset()
-        while any(ep is None for ep in first):
-            action, _ = model.predict(np.asarray(obs), deterministic=True)
-            obs, _, dones, _ = probe.step(action)
-            done_idx = np.flatnonzero(dones)
-            if len(done_idx):  # the recorder appends the finished episodes in env order
-                for i, ep in zip(done_idx, list(rec.episodes)[-len(done_idx) :], strict=True):
-                    if first[i] is None:
-                        first[i] = ep
-    finally:
-        probe.close()
-    return Rollouts.from_episodes([ep for ep in first if ep is not None], task.feature_names)
-
-
 def train_with_preferences(
     model: PPO,
     rec: RecordingVecEnv,
@@ -296,16 +267,12 @@ def train_with_preferences(
     online: OnlineConfig,
     rng: np.random.Generator,
     progress: Callable[[str], None] = print,
-    probe: Callable[[int], Rollouts] | None = None,
 ) -> dict[str, float]:
     """Trains ``model`` for ``total_steps``, refitting ``learner`` online if it is given.
 
     Every ``online.update_every_steps`` steps, ``online.queries_per_update`` new queries are cut
     from the latest finished episodes, labelled by the learner's source and the reward model is
-    warm-start refitted, until ``online.max_queries`` queries exist. ``online.deterministic_share``
-    of each update's queries are cut from ``probe(seed)`` instead: fresh episodes of the current
-    policy (:func:`play_deterministic`), the env seed drawn from ``rng``; the time they take
-    counts as fitting time.
+    warm-start refitted, until ``online.max_queries`` queries exist.
 
     Every row of ``rec.curve`` gets ``queries``: how many labelled queries the learner held
     while that episode ran (0 without a learner), so curves can be read against queries used.
@@ -346,13 +313,8 @@ def train_with_preferences(
         if learner and online_on and learner.n_queries < online.max_queries and rec.episodes:
             t0 = time.perf_counter()
             n_new = min(online.queries_per_update, online.max_queries - learner.n_queries)
-            n_det = round(online.deterministic_share * n_new)
-            if n_det:
-                if probe is None:
-                    raise ValueError("online.deterministic_share > 0 needs a probe")
-                learner.query(probe(int(rng.integers(2**31))), n_det, rng)
-            if n_new > n_det:
-                learner.query(rec.recent_rollouts(), n_new - n_det, rng)
+            if n_new > 0:
+                learner.query(rec.recent_rollouts(), n_new, rng)
             msg += f"  queries {learner.n_queries}"
             res = learner.fit(rng, learner.config.refit_epochs, normalize=False, step=done)
             msg += f"  val_acc {res.val_accuracy:.2f}"

@@ -59,17 +59,11 @@ class EnvReward:
 
 @dataclass(frozen=True)
 class LearnedReward:
-    """A reward model R^(s, a) in [-1, 1], absorbing steps included.
-
-    ``pessimism`` k > 0: absorbing steps get the ensemble's mean - k * std over its members, so
-    an ending the model has seen little of is not trusted to pay.
-    """
+    """A reward model R^(s, a) in [-1, 1], absorbing steps included."""
 
     model: RewardEnsemble
-    pessimism: float = 0.0
     bfloat16: bool = False
-    """The ensemble's matmuls in bfloat16 (``reward_model.bfloat16``; not for the pessimistic
-    absorbing reward, which needs the members)."""
+    """The ensemble's matmuls in bfloat16 (``reward_model.bfloat16``)."""
 
     def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
         return self.model.predict(reward_inputs(obs, act, 0.0), bfloat16=self.bfloat16)
@@ -82,11 +76,7 @@ class LearnedReward:
     def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
         if self.model.ending_steps:  # the ending is paid once (:meth:`ending`), then 0
             return np.zeros(len(terminal_obs), dtype=np.float32)
-        x = self._absorbing_inputs(terminal_obs)
-        if not self.pessimism:
-            return self.model.predict(x, bfloat16=self.bfloat16)
-        m = self.model.predict_members(x)
-        return (m.mean(axis=0) - self.pessimism * m.std(axis=0)).astype(np.float32)
+        return self.model.predict(self._absorbing_inputs(terminal_obs), bfloat16=self.bfloat16)
 
     def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
         """``ending_steps`` times the model's output on the absorbing state, as the fit counts
@@ -123,31 +113,6 @@ class Standardized:
     def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
         """Scaled, not shifted: a one-off payment is not a step."""
         return (self.fn.ending(terminal_obs) / self.std).astype(np.float32)
-
-
-@dataclass(frozen=True)
-class AbsorbingCapped:
-    """``fn`` with its absorbing reward capped at ``cap``, its real steps unchanged.
-
-    A learned reward's value on the absorbing state is an extrapolation where few labelled
-    segments end there: a model that scores a crash above living on pays PPO, in the
-    fixed-horizon view, for every step the crash cuts short. With ``cap`` the mean of ``fn`` on
-    pi_beta's real steps (:func:`prefpipe.pipeline.sweep.absorbing_capped`), ending can still
-    cost, but never pays more than an average step of pi_beta. Only the learned terms are capped:
-    the env pays 0 after the end, as it defines. Written by hand: no library caps this.
-    """
-
-    fn: RewardFn
-    cap: float
-
-    def __call__(self, obs: np.ndarray, act: np.ndarray, env_reward: np.ndarray) -> np.ndarray:
-        return self.fn(obs, act, env_reward)
-
-    def absorbing(self, terminal_obs: np.ndarray) -> np.ndarray:
-        return np.minimum(self.fn.absorbing(terminal_obs), np.float32(self.cap)).astype(np.float32)
-
-    def ending(self, terminal_obs: np.ndarray) -> np.ndarray:
-        return self.fn.ending(terminal_obs)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ task:
     clip_fps: 10
     preference_weight: 1.0
     baseline_reward: estimated
-    sweep_online: {max_queries: 25}   # below sweep.online's 30: the stage tests see it
   social_nav:
     ppo: {n_envs: 2, n_steps: 128, n_epochs: 1, net_arch: [16, 16]}
     baseline_steps: 512
@@ -31,7 +30,7 @@ task:
 baseline:
   initial_queries: 10
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 20, selection: entropy,
-           candidates: 2, deterministic_share: 0.4}
+           candidates: 2}
 scratch:
   tasks: [lunar, hopper]
   initial_queries: 10
@@ -42,8 +41,7 @@ rollouts: {episodes: 2, deterministic: false, action_noise: [0.0, 0.5]}
 queries: {n_queries: 20, rounds: 2, end_fraction: 0.3}
 sweep:
   online: {queries_per_update: 5, update_every_steps: 256, max_queries: 30,
-           selection: disagreement, candidates: 3, deterministic_share: 0.6}
+           selection: disagreement, candidates: 3}
   critic_warmup_steps: 256
-  pessimism: 1.0
 evaluate: {episodes: 2}
 audit: {episodes: 1, pairs: 100}

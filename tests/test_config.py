@@ -91,14 +91,9 @@ def test_the_paper_and_smoke_profiles_hold_what_the_project_runs() -> None:
 @pytest.mark.parametrize("profile", [p for p in PROFILES if p != "default"])
 def test_profiles_hold_only_the_keys_that_differ_from_params_yaml(profile: str) -> None:
     overlay = yaml.safe_load((ROOT / "profiles" / f"{profile}.yaml").read_text())
-    composed = compose(BASE_DICT, overlay)
     for path in _paths(overlay):
         value = _get(overlay, path)
-        if path[:1] == ("task",) and path[2:3] == ("sweep_online",) and len(path) == 4:
-            # laid over the profile's sweep.online: a key there must change it
-            same = value == _get(composed, ("sweep", "online", path[3]))
-            assert not same, f"{_dotted(path)} repeats sweep.online"
-        elif not isinstance(value, dict):
+        if not isinstance(value, dict):
             assert value != _get(BASE_DICT, path), f"{_dotted(path)} repeats params.yaml"
 
 
@@ -192,7 +187,7 @@ def test_nan_written_in_yaml_is_refused(tmp_path: Path) -> None:
     ("path", "allowed"),
     [
         ((), "audit, baseline, evaluate, human"),
-        (("sweep",), "critic_warmup_steps, online, pessimism, standardize"),
+        (("sweep",), "critic_warmup_steps, online, standardize"),
         (("task", "lunar", "ppo"), "batch_size, clip_range, ent_coef"),
     ],
 )
@@ -207,7 +202,7 @@ def test_unknown_key_is_refused_with_the_allowed_ones(path: tuple, allowed: str)
 def test_the_old_global_keys_are_gone(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["baseline"]["reward"] = "env"
-    want = r"baseline.reward: unknown key; expected one of initial_queries, online, tail_fraction$"
+    want = r"baseline.reward: unknown key; expected one of initial_queries, online$"
     _bad(d, want)
     d = copy.deepcopy(smoke_dict)
     d["label"]["source"] = "oracle"
@@ -275,41 +270,29 @@ def test_omega_h_must_be_in_the_unit_interval(smoke_dict: dict) -> None:
     _bad(d, r"params.yaml: omegas\[1\] = .*expected a number")
 
 
-def test_the_deterministic_share_is_a_share(smoke_dict: dict) -> None:
-    d = copy.deepcopy(smoke_dict)
-    d["sweep"]["online"]["deterministic_share"] = 1.5
-    _bad(d, r"params.yaml: sweep.online.deterministic_share = 1.5: must be in \[0, 1\]")
-    d["sweep"]["online"]["deterministic_share"] = 0.5
-    del d["baseline"]["online"]["deterministic_share"]
-    _bad(d, r"params.yaml: baseline.online.deterministic_share: missing")
+def test_the_removed_knobs_are_unknown_keys(smoke_dict: dict) -> None:
+    # Rejected by experiments and removed, code and key: a params file that still sets one fails
+    # on load, naming it, rather than running without it.
+    cases = [
+        (("task", "lunar"), "absorbing_cap", False),
+        (("task", "lunar"), "sweep_online", {}),
+        (("sweep",), "pessimism", 0.0),
+        (("sweep", "online"), "deterministic_share", 0.0),
+        (("baseline", "online"), "deterministic_share", 0.0),
+        (("baseline",), "tail_fraction", 0.0),
+        (("scratch",), "tail_fraction", 0.0),
+    ]
+    for path, key, value in cases:
+        d = copy.deepcopy(smoke_dict)
+        _get(d, path)[key] = value
+        _bad(d, rf"params.yaml: {re.escape(_dotted((*path, key)))}: unknown key; expected one of ")
 
 
-def test_a_task_lays_its_own_keys_over_sweep_online(smoke_dict: dict) -> None:
-    d = copy.deepcopy(smoke_dict)
-    d["task"]["lunar"]["sweep_online"] = {"queries_per_update": 40, "max_queries": 600}
-    p = params_from_dict(d)
-    lunar, base = p.sweep_online("lunar"), p.sweep.online
-    assert (lunar.queries_per_update, lunar.max_queries) == (40, 600)
-    assert lunar.model_dump() == {**base.model_dump(), "queries_per_update": 40, "max_queries": 600}
-    assert p.sweep_online("hopper") == base == p.sweep.online  # {}: sweep.online as it is
+def test_every_task_sweeps_on_sweep_online(smoke_dict: dict) -> None:
+    p = params_from_dict(smoke_dict)
+    assert [p.sweep_online(t) for t in p.tasks] == [p.sweep.online] * len(p.tasks)
     with pytest.raises(ParamsError, match=r"task.cartpole: no settings"):
         p.sweep_online("cartpole")
-
-
-def test_a_tasks_sweep_online_keys_are_checked_as_sweep_onlines(smoke_dict: dict) -> None:
-    d = copy.deepcopy(smoke_dict)
-    d["task"]["lunar"]["sweep_online"] = {"max_queries": -1}
-    _bad(d, r"params.yaml: task.lunar.sweep_online.max_queries = -1: must be >= 0$")
-    d["task"]["lunar"]["sweep_online"] = {"max_querys": 600}
-    _bad(d, r"params.yaml: task.lunar.sweep_online.max_querys: unknown key; expected one of ")
-    d["task"]["lunar"]["sweep_online"] = {"selection": "uniform"}  # smoke: candidates 3
-    _bad(d, r"task.lunar.sweep_online.candidates = 3: must be 1 with selection 'uniform'$")
-    d["task"]["lunar"]["sweep_online"] = {"selection": "uniform", "candidates": 1}
-    assert params_from_dict(d).sweep_online("lunar").selection == "uniform"
-    d["task"]["lunar"]["sweep_online"] = [600]
-    _bad(d, r"params.yaml: task.lunar.sweep_online = \[600\]: expected a mapping$")
-    del d["task"]["lunar"]["sweep_online"]
-    _bad(d, r"params.yaml: task.lunar.sweep_online: missing required key$")
 
 
 def test_mistake_range_and_the_old_error_rate_is_gone(smoke_dict: dict) -> None:

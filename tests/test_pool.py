@@ -18,12 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 # seeds-hopper-social), kept as test data: 3 seeds, their params and checks.
 SET = ROOT / "tests" / "data" / "pool-set"
 # Keys params.yaml gained after SET ran, with the value that behaves as the code did then (every
-# key is required, so a set's own params.yaml fails to load once a key is added).
+# key is required, so a set's own params.yaml fails to load once a key is added). Keys removed
+# since, all at their neutral values there, are deleted from SET's params.yaml (unknown keys
+# are refused too).
 ADDED_SINCE_SET: dict[str, object] = {
-    **{f"task.{t}.absorbing_cap": False for t in ("lunar", "social_nav", "hopper")},
     "queries.tail_fraction": 0.0,
-    "baseline.tail_fraction": 0.0,
-    "scratch.tail_fraction": 0.0,
     "reward_model.ending": "absorbing",
 }
 

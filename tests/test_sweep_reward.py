@@ -27,13 +27,14 @@ def test_env_baseline_sweeps_on_the_env_reward_itself(smoke_dict: dict, tmp_path
 
 
 def test_estimated_baseline_sweeps_on_r_beta_hat(smoke_dict: dict, tmp_path: Path) -> None:
+    smoke_dict["reward_model"]["bfloat16"] = True  # not the default: it must reach R^_beta
     params = _params(smoke_dict, "estimated")
     dim = input_dim(get_task("lunar"), params.task_config("lunar"))
     model = new_model(params, params.task_config("lunar"), dim, seed=0)
     model.save(tmp_path / "rb.pt", meta={"task": "lunar", "kind": "beta"})
     fn = baseline_term(params, "lunar", tmp_path / "rb.pt")
     assert isinstance(fn, LearnedReward)
-    assert fn.pessimism == params.sweep.pessimism
+    assert fn.bfloat16 is True
 
 
 def test_standardized_uses_the_rollouts_env_rewards(rollouts) -> None:
@@ -46,34 +47,3 @@ def test_standardized_uses_the_rollouts_env_rewards(rollouts) -> None:
     # every real step is shifted by the same -mean / std (no policy ranks differently).
     absorbing = std.absorbing(rollouts.obs[:2])
     np.testing.assert_allclose(absorbing, -std.mean / std.std, rtol=1e-5)
-
-
-def test_absorbing_cap_holds_endings_at_or_below_the_mean_live_step(rollouts) -> None:
-    from prefpipe.pipeline.sweep import absorbing_capped
-    from prefpipe.wrappers import AbsorbingCapped
-
-    class Ending:  # pays 1.0 per real step's observation sum, and +5 / -5 after endings
-        def __call__(self, obs, act, env_reward):
-            return obs.sum(axis=1).astype(np.float32)
-
-        def absorbing(self, terminal_obs):
-            return np.where(terminal_obs[:, 0] > 0, 5.0, -5.0).astype(np.float32)
-
-        def ending(self, terminal_obs):
-            return np.zeros(len(terminal_obs), np.float32)
-
-    fn = absorbing_capped(Ending(), rollouts)
-    assert isinstance(fn, AbsorbingCapped)
-    live_mean = float(rollouts.obs.sum(axis=1).mean())
-    assert fn.cap == pytest.approx(live_mean, rel=1e-5)
-    # Real steps pass through unchanged.
-    np.testing.assert_array_equal(
-        fn(rollouts.obs, rollouts.act, rollouts.env_reward), rollouts.obs.sum(axis=1)
-    )
-    # An ending that pays more than living on is held at the mean live step; a costly one keeps
-    # its cost.
-    term = np.array([[1.0] + [0.0] * 7, [-1.0] + [0.0] * 7], np.float32)
-    np.testing.assert_allclose(fn.absorbing(term), [min(5.0, live_mean), -5.0], rtol=1e-6)
-    # Standardized first, the cap is 0: ending pays no more than pi_beta's average step.
-    capped_std = absorbing_capped(standardized(Ending(), rollouts), rollouts)
-    assert abs(capped_std.cap) < 1e-5

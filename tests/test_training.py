@@ -20,7 +20,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_normalize
 
 from prefpipe.config import Params, TaskConfig
-from prefpipe.data import DataError
+from prefpipe.data import DataError, Rollouts
 from prefpipe.policy_io import (
     OPTIMIZER_FILE,
     SPEC_FILE,
@@ -35,7 +35,6 @@ from prefpipe.training import (
     RelabelingPPO,
     make_ppo,
     make_venv,
-    play_deterministic,
     seed_envs,
     train_with_preferences,
 )
@@ -396,81 +395,29 @@ def test_export_gives_a_zip_ppo_load_reads_with_equal_actions(saved, tmp_path, c
     assert loaded.n_steps == model.n_steps
 
 
-# --- deterministic episodes for online queries -----------------------------------------------
-
-
-@pytest.mark.parametrize("normalize_obs", [False, True])
-def test_play_deterministic_plays_one_seeded_episode_per_env_off_the_training_envs(
-    cfg: TaskConfig, normalize_obs: bool
-) -> None:
-    cfg = cfg.model_copy(
-        update={"ppo": cfg.ppo.model_copy(update={"normalize_obs": normalize_obs})}
-    )
-    model, venv = _trained(cfg)
-    rec = venv.venv if normalize_obs else venv
-    before = (len(rec.curve), rec.num_steps)
-    norm = unwrap_vec_normalize(venv)
-    stats = None if norm is None else (norm.obs_rms.mean.copy(), norm.obs_rms.var.copy())
-    rollouts = play_deterministic(model, LUNAR, cfg, seed=77)
-    assert (len(rec.curve), rec.num_steps) == before  # the training envs were not stepped
-    if norm is not None and stats is not None:  # nor their statistics updated
-        np.testing.assert_array_equal(norm.obs_rms.mean, stats[0])
-        np.testing.assert_array_equal(norm.obs_rms.var, stats[1])
-    assert rollouts.n_episodes == cfg.ppo.n_envs
-    for i in range(cfg.ppo.n_envs):
-        env = LUNAR.make_env(cfg.env_kwargs)
-        obs, _ = env.reset(seed=77 + i)
-        ep = rollouts.episode(i)
-        np.testing.assert_array_equal(ep.obs[0], obs)
-        for t in range(len(ep.obs)):  # replayed with the deterministic policy: the same episode
-            seen = norm.normalize_obs(ep.obs[t : t + 1]) if norm is not None else ep.obs[t : t + 1]
-            # (batched with the other envs there: float rounding differs in the last bits)
-            act = model.predict(seen, deterministic=True)[0][0]
-            np.testing.assert_allclose(ep.act[t], act, rtol=0, atol=1e-6)
-            obs, _, terminated, truncated, _ = env.step(ep.act[t])
-            if t + 1 < len(ep.obs):
-                np.testing.assert_allclose(ep.obs[t + 1], obs, rtol=0, atol=1e-6)
-        assert terminated or truncated
-        assert bool(rollouts.terminated[i]) == terminated
-
-
-def test_play_deterministic_when_every_env_ends_in_the_same_step(cfg: TaskConfig) -> None:
-    # A hovering or standing policy reaches the time limit in every env at once.
-    ppo = cfg.ppo.model_copy(update={"n_envs": 3})
-    cfg = cfg.model_copy(update={"ppo": ppo, "env_kwargs": {"max_episode_steps": 5}})
-    model, _ = _trained(cfg)
-    rollouts = play_deterministic(model, LUNAR, cfg, seed=5)
-    assert rollouts.n_episodes == 3
-    assert rollouts.length.tolist() == [5, 5, 5] and not rollouts.terminated.any()
-    for i in range(3):
-        first, _ = LUNAR.make_env(cfg.env_kwargs).reset(seed=5 + i)
-        np.testing.assert_array_equal(rollouts.episode(i).obs[0], first)
+# --- the online query loop ------------------------------------------------------------------
 
 
 class _Learner:
     """Records what train_with_preferences asks of a learner."""
 
     def __init__(self) -> None:
-        self.asked: list[tuple[str, int]] = []
+        self.asked: list[tuple[Rollouts, int]] = []
         self.config = type("C", (), {"refit_epochs": 1})()
 
     @property
     def n_queries(self) -> int:
         return sum(n for _, n in self.asked)
 
-    def query(self, rollouts: Any, n: int, rng: np.random.Generator) -> None:
-        self.asked.append((rollouts if isinstance(rollouts, str) else "training", n))
+    def query(self, rollouts: Rollouts, n: int, rng: np.random.Generator) -> None:
+        self.asked.append((rollouts, n))
 
     def fit(self, rng: np.random.Generator, epochs: int, normalize: bool, step: int) -> Any:
         return type("R", (), {"val_accuracy": 0.5})()
 
 
-@pytest.mark.parametrize(
-    ("share", "per_update"),
-    [(0.0, [("training", 10)]), (0.5, [("probe", 5), ("training", 5)]), (1.0, [("probe", 10)])],
-)
-def test_the_deterministic_share_of_each_update_comes_from_the_probe(
-    cfg: TaskConfig, smoke_params: Params, share: float, per_update: list[tuple[str, int]]
+def test_each_update_cuts_its_queries_from_the_latest_training_episodes(
+    cfg: TaskConfig, smoke_params: Params
 ) -> None:
     venv, rec = make_venv(LUNAR, cfg)
     model = make_ppo(venv, cfg.ppo, 0)
@@ -480,23 +427,14 @@ def test_the_deterministic_share_of_each_update_comes_from_the_probe(
             "enabled": True,
             "queries_per_update": 10,
             "update_every_steps": 512,
-            "max_queries": 1000,
-            "deterministic_share": share,
+            "max_queries": 25,
         }
     )
-    seeds: list[int] = []
-
-    def probe(seed: int) -> Any:
-        seeds.append(seed)
-        return "probe"
-
     learner = _Learner()
     rng = np.random.default_rng(0)
-    train_with_preferences(model, rec, 3 * 512, learner, online, rng, lambda _: None, probe=probe)  # type: ignore[arg-type]
-    assert learner.asked == per_update * 3
-    assert len(seeds) == (3 if share else 0) and len(set(seeds)) == len(seeds)
+    train_with_preferences(model, rec, 4 * 512, learner, online, rng, lambda _: None)  # type: ignore[arg-type]
+    # 10 per update up to max_queries: the last update takes what is left, then none are cut
+    assert [n for _, n in learner.asked] == [10, 10, 5]
+    assert all(r.n_episodes > 0 for r, _ in learner.asked)  # the recorder's finished episodes
     fresh = np.random.default_rng(0).bit_generator.state
-    assert (rng.bit_generator.state == fresh) == (not share)  # share 0 draws nothing
-    if share:
-        with pytest.raises(ValueError, match="needs a probe"):
-            train_with_preferences(model, rec, 512, _Learner(), online, rng, lambda _: None)  # type: ignore[arg-type]
+    assert rng.bit_generator.state == fresh  # the loop itself draws nothing: the learner does

@@ -214,19 +214,6 @@ def test_standardized_reward_has_mean_0_std_1_on_its_data_and_shifts_absorbing_a
     assert std.ending(obs[:2])[0] == pytest.approx(2.0 / std.std, rel=1e-5)
 
 
-def test_pessimism_lowers_the_absorbing_value_by_k_member_std() -> None:
-    model = RewardEnsemble(8 + 2 + 1, (16,), 4, seed=1)
-    term = np.random.default_rng(0).normal(size=(6, 8)).astype(np.float32)
-    plain, careful = LearnedReward(model).absorbing(term), LearnedReward(model, 2.0).absorbing(term)
-    from prefpipe.data import reward_inputs
-
-    x = reward_inputs(term, np.zeros((6, 2), np.float32), 1.0)
-    members = model.predict_members(x)
-    np.testing.assert_allclose(plain, members.mean(axis=0), atol=1e-6)
-    np.testing.assert_allclose(careful, members.mean(axis=0) - 2 * members.std(axis=0), atol=1e-6)
-    assert (careful <= plain + 1e-7).all()
-
-
 def test_critic_warmup_moves_the_value_function_only() -> None:
     from prefpipe.training import warmup_critic
 

@@ -51,7 +51,7 @@ def load_reward(path: Path, params: Params, task_name: str) -> RewardEnsemble:
 
 
 def learned_reward_fn(
-    params: Params, task_name: str, path: Path, pessimism: float = 0.0, bfloat16: bool = False
+    params: Params, task_name: str, path: Path, bfloat16: bool = False
 ) -> RewardFn:
     """A saved tanh reward model as a reward function (see :class:`LearnedReward`)."""
-    return LearnedReward(load_reward(path, params, task_name), pessimism, bfloat16)
+    return LearnedReward(load_reward(path, params, task_name), bfloat16=bfloat16)

@@ -20,7 +20,6 @@ from prefpipe.training import (
     collect_episodes,
     make_ppo,
     make_venv,
-    play_deterministic,
     seed_envs,
     set_single_thread,
     train_with_preferences,
@@ -76,7 +75,6 @@ def train_from_scratch(
         params.reward_model,
         cfg.segment_length,
         end_fraction=params.queries.end_fraction,
-        tail_fraction=schedule.tail_fraction,
         pairing=params.queries.pairing,
         episode_uniform=params.queries.episode_uniform,
         candidates=schedule.online.candidates,
@@ -87,14 +85,7 @@ def train_from_scratch(
     rec.curve.clear()
     rec.num_steps = 0
     timing = train_with_preferences(
-        model,
-        rec,
-        cfg.baseline_steps,
-        learner,
-        schedule.online,
-        rng,
-        progress,
-        probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
+        model, rec, cfg.baseline_steps, learner, schedule.online, rng, progress
     )
     return OnlineRun(model, venv, rec, learner, timing)
 

@@ -25,14 +25,12 @@ from prefpipe.tasks import get_task
 from prefpipe.training import (
     PreferenceLearner,
     make_venv,
-    play_deterministic,
     seed_envs,
     set_single_thread,
     train_with_preferences,
     warmup_critic,
 )
 from prefpipe.wrappers import (
-    AbsorbingCapped,
     EnvReward,
     LearnedReward,
     RewardFn,
@@ -53,7 +51,7 @@ def baseline_term(params: Params, task_name: str, reward_beta: Path) -> RewardFn
     if params.task_config(task_name).baseline_reward == "env":
         return EnvReward()
     bf16 = params.reward_model.bfloat16
-    return learned_reward_fn(params, task_name, reward_beta, params.sweep.pessimism, bf16)
+    return learned_reward_fn(params, task_name, reward_beta, bf16)
 
 
 def standardized(fn: RewardFn, rollouts: Rollouts) -> Standardized:
@@ -61,13 +59,6 @@ def standardized(fn: RewardFn, rollouts: Rollouts) -> Standardized:
     :class:`EnvReward`)."""
     r = np.asarray(fn(rollouts.obs, rollouts.act, rollouts.env_reward), dtype=np.float64)
     return Standardized(fn, float(r.mean()), float(max(r.std(), 1e-3)))
-
-
-def absorbing_capped(fn: RewardFn, rollouts: Rollouts) -> AbsorbingCapped:
-    """``fn`` whose absorbing steps pay at most its mean on the real steps of ``rollouts``
-    (pi_beta's; 0 for a standardized ``fn``): ``task.<name>.absorbing_cap``."""
-    r = np.asarray(fn(rollouts.obs, rollouts.act, rollouts.env_reward), dtype=np.float64)
-    return AbsorbingCapped(fn, float(r.mean()))
 
 
 @contextmanager
@@ -120,8 +111,7 @@ def train_sweep_policy(
     Omega = (1, 0) goes on optimising pi_beta's own objective.
 
     With the synthetic oracle and Omega_H > 0, new queries are cut from this policy's own
-    rollouts and R^_H is refitted as it trains (``sweep.online``, with the task's
-    ``task.<name>.sweep_online`` laid over it).
+    rollouts and R^_H is refitted as it trains (``sweep.online``).
     """
     omega = item.omega
     if omega is None:
@@ -135,14 +125,10 @@ def train_sweep_policy(
     r_human = load_reward(reward_human, params, item.task)
     bf16 = params.reward_model.bfloat16
     beta_fn = baseline_term(params, item.task, reward_beta)
-    human_fn: RewardFn = LearnedReward(r_human, sw.pessimism, bf16)
+    human_fn: RewardFn = LearnedReward(r_human, bfloat16=bf16)
     if sw.standardize:  # each on its own data (pi_beta's rollouts), before Omega weighs them
         beta_fn = standardized(beta_fn, rollouts)
         human_fn = standardized(human_fn, rollouts)
-    if cfg.absorbing_cap:  # the learned terms only: the env pays 0 after an ending, by definition
-        human_fn = absorbing_capped(human_fn, rollouts)
-        if cfg.baseline_reward == "estimated":
-            beta_fn = absorbing_capped(beta_fn, rollouts)
     venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
     model = load_policy(baseline_dir, venv)
     model.reward_fn = Scalarized(omega.beta, omega.human, beta_fn, human_fn)
@@ -152,7 +138,7 @@ def train_sweep_policy(
     loaded_steps = model.num_timesteps
     warmup_critic(model, sw.critic_warmup_steps)  # at the constant rate
     learner = None
-    online = params.sweep_online(item.task)
+    online = sw.online
     if (
         label_source(params, item.task, item.seed) == "oracle"
         and online.enabled
@@ -174,16 +160,7 @@ def train_sweep_policy(
         learner.add(a, b, joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32))
     start_steps = model.num_timesteps
     with annealed_learning_rate(model, cfg.sweep_steps):
-        timing = train_with_preferences(
-            model,
-            rec,
-            cfg.sweep_steps,
-            learner,
-            online,
-            rng,
-            progress,
-            probe=lambda env_seed: play_deterministic(model, task, cfg, env_seed),
-        )
+        timing = train_with_preferences(model, rec, cfg.sweep_steps, learner, online, rng, progress)
         last_lr = float(model.policy.optimizer.param_groups[0]["lr"])
     with atomic_path(out_dir) as tmp:  # the folder appears whole or not at all
         save_policy(model, venv, tmp)

@@ -66,9 +66,7 @@ def test_sweep_evaluate_report(pipeline: Path) -> None:
         assert curve["queries"].max() <= used
         if o > 0:  # the label stage's queries, then the online ones as they come
             assert curve["queries"].min() > 0 and used > curve["queries"].min()
-            # up to task.lunar.sweep_online's cap, not sweep.online's (smoke: 25, not 30)
-            assert used == params["task"]["lunar"]["sweep_online"]["max_queries"] == 25
-            assert params["sweep"]["online"]["max_queries"] == 30
+            assert used == params["sweep"]["online"]["max_queries"]  # up to sweep.online's cap
         else:
             assert (curve["queries"] == 0).all() and used == 0
         res = run(
@@ -466,40 +464,6 @@ def test_human_source_without_answers_is_one_clear_error(pipeline: Path, tmp_pat
     )
     assert res.exit_code == 2 and "no accepted answer" in res.output
     assert not (tmp_path / "labels").exists()
-
-
-def test_absorbing_cap_wraps_the_learned_terms_of_the_sweep(pipeline: Path, monkeypatch) -> None:
-    """task.<name>.absorbing_cap reaches the sweep: the learned terms are capped (R^_H, and
-    R^_beta where pi_beta trained on it), the env's R_beta is not."""
-    import prefpipe.pipeline.sweep as sweep_mod
-    from prefpipe.wrappers import Standardized
-
-    d = pipeline
-    capped: list[object] = []
-    real = sweep_mod.absorbing_capped
-
-    def spy(fn, rollouts):
-        capped.append(fn)
-        return real(fn, rollouts)
-
-    monkeypatch.setattr(sweep_mod, "absorbing_capped", spy)
-    for on in (False, True):
-        params = yaml.safe_load((d / "params.yaml").read_text())
-        params["task"]["lunar"]["absorbing_cap"] = on
-        learned_beta = params["task"]["lunar"]["baseline_reward"] == "estimated"
-        p = d / f"params-cap-{on}.yaml"
-        p.write_text(yaml.safe_dump(params))
-        capped.clear()
-        res = run(
-            "sweep", "--params", p, "--task", "lunar", "--omega-human", 1.0, "--seed", 0,
-            "--baseline", d / "baseline", "--reward", d / "rh.pt", "--reward-beta", d / "rb.pt",
-            "--rollouts", d / "r.npz", "--queries", d / "q.parquet",
-            "--labels", d / "labels" / "labels.parquet", "--out", d / f"sweep-cap-{on}",
-            "--curve", d / f"cap-{on}.tsv", "--metrics", d / f"cap-{on}.json",
-        )  # fmt: skip
-        assert res.exit_code == 0, res.output
-        assert len(capped) == (1 + learned_beta if on else 0)
-        assert all(isinstance(fn, Standardized) for fn in capped)  # capped after standardizing
 
 
 def test_env_baseline_trains_no_reward_and_fit_reward_fits_beta_fresh(

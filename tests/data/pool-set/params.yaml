@@ -39,7 +39,6 @@ task:
     baseline_reward: env
     label_source: oracle
     filmstrip_every: 40
-    sweep_online: {}
   social_nav:
     ppo:
       n_envs: 4
@@ -67,7 +66,6 @@ task:
     baseline_reward: env
     label_source: oracle
     filmstrip_every: 20
-    sweep_online: {}
   hopper:
     ppo:
       n_envs: 16
@@ -95,7 +93,6 @@ task:
     baseline_reward: env
     label_source: oracle
     filmstrip_every: 50
-    sweep_online: {}
 baseline:
   initial_queries: 200
   online:
@@ -105,7 +102,6 @@ baseline:
     max_queries: 1000
     selection: uniform
     candidates: 1
-    deterministic_share: 0.0
 scratch:
   tasks: []
   initial_queries: 100
@@ -116,7 +112,6 @@ scratch:
     max_queries: 1400
     selection: uniform
     candidates: 1
-    deterministic_share: 0.0
 reward_model:
   hidden:
   - 256
@@ -195,10 +190,8 @@ sweep:
     max_queries: 400
     selection: uniform
     candidates: 1
-    deterministic_share: 0.0
   standardize: true
   critic_warmup_steps: 49152
-  pessimism: 0.0
 human:
   aggregate: majority
   render_rounds:
