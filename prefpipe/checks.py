@@ -1,4 +1,4 @@
-"""The method's five acceptance checks per task, computed from the stages' metrics dicts.
+"""The method's six acceptance checks per task, computed from the stages' metrics dicts.
 
 Each check returns ``{"pass": True | False | None, "rule": ..., <the numbers behind it>}``;
 ``None`` means it could not be decided (an input not run, fewer than 2 seeds for an interval,
@@ -86,6 +86,10 @@ class TaskThresholds:
     """(5) the reward pi_beta must be trained on (``estimated``: R^_beta), if any."""
     max_baseline_queries: int | None = None
     """(5) most oracle queries pi_beta's R^_beta may use."""
+    competent_each: tuple[Bound, ...] = ()
+    """(5) bounds on each seed's pi_beta on its own (the mean's bounds are ``competent``)."""
+    collapse: tuple[Bound, ...] = ()
+    """(6) bounds at every seed and every Omega on its own, against that seed's pi_beta."""
 
 
 # Effect thresholds are half the paper's gain from Omega_H = 0 to 1 (Table I): lunar
@@ -103,6 +107,8 @@ THRESHOLDS: dict[str, TaskThresholds] = {
         competent=(Bound("success_mean", "min", 0.90), Bound("env_return_mean", "min", 200.0)),
         baseline_reward="estimated",
         max_baseline_queries=1400,
+        competent_each=(Bound("success_mean", "min", 0.75),),
+        collapse=(Bound("crash_mean", "max", 0.20), Bound("timeout_mean", "max", 0.20)),
     ),
     "hopper": TaskThresholds(
         effect_rel=0.098,
@@ -116,6 +122,8 @@ THRESHOLDS: dict[str, TaskThresholds] = {
             Bound("distance_mean", "min", 2.0),
         ),
         baseline_reward="estimated",  # issue 9: "Hopper on R^_beta"
+        competent_each=(Bound("crash_mean", "max", 0.25),),
+        collapse=(Bound("crash_mean", "max_vs_base", 0.20),),
     ),
     "social_nav": TaskThresholds(
         effect_rel=0.189,
@@ -125,6 +133,7 @@ THRESHOLDS: dict[str, TaskThresholds] = {
             Bound("env_return_mean", "min_ratio", 0.75),
         ),
         competent=(Bound("success_mean", "min", 0.80),),
+        collapse=(Bound("collision_mean", "max_vs_base", 0.10),),
     ),
 }
 SPEARMAN_MIN = 0.8
@@ -356,16 +365,49 @@ def check_competent_baseline(m: TaskMetrics) -> Check:
     failures = [
         f"{b.key} {values[b.key]:.3g}" for b in th.competent if not b.ok(values[b.key], None)
     ]
+    per_seed = {b.key: _per_seed(m, b.key, None) for b in th.competent_each}
+    for b in th.competent_each:
+        failures += [
+            f"seed {s}: {b.key} {v:.3g}"
+            for s, v in zip(m.seeds, per_seed[b.key], strict=True)
+            if not b.ok(v, None)
+        ]
     out: dict[str, Any] = {"values": values}
+    if per_seed:
+        out["per_seed"] = {
+            k: dict(zip((str(s) for s in m.seeds), v, strict=True)) for k, v in per_seed.items()
+        }
     if th.max_baseline_queries is not None:
         queries = max(_queries(t) for t in m.train_baseline if t is not None)
         out["queries"] = queries
         if queries > th.max_baseline_queries:
             failures.append(f"queries {queries} > {th.max_baseline_queries}")
     rules = [_bound_text(b) for b in th.competent]
+    rules += [f"each seed {_bound_text(b)}" for b in th.competent_each]
     if th.max_baseline_queries is not None:
         rules.append(f"oracle queries <= {th.max_baseline_queries}")
     return {"pass": not failures, "rule": "; ".join(rules), **out, "failures": failures}
+
+
+def check_no_collapse(m: TaskMetrics) -> Check:
+    """(6) No seed collapses: at every seed and every Omega, on its own, the task's bounds
+    against that seed's pi_beta (a mean over seeds can hide one seed that crashes in a third of
+    its episodes)."""
+    th = _thresholds(m)
+    if not th.collapse:
+        raise _Undecided(f"no collapse bounds for task {m.task!r}")
+    failures = []
+    for b in th.collapse:
+        base = _per_seed(m, b.key, None)
+        for h in sorted(m.evaluate):
+            values = _per_seed(m, b.key, h)
+            for s, v, ref in zip(m.seeds, values, base, strict=True):
+                if not b.ok(v, ref):
+                    failures.append(
+                        f"seed {s}, Omega_H={h}: {b.key} {v:.3g} vs bound {b.bound(ref):.3g}"
+                    )
+    rule = "at every seed and Omega: " + "; ".join(_bound_text(b) for b in th.collapse)
+    return {"pass": not failures, "rule": rule, "failures": failures}
 
 
 def _queries(train_baseline: Metrics) -> int:
@@ -382,8 +424,9 @@ CHECKS: dict[str, Callable[[TaskMetrics], Check]] = {
     "baseline_kept": check_baseline_kept,
     "preference_moved": check_preference_moved,
     "competent_baseline": check_competent_baseline,
+    "no_collapse": check_no_collapse,
 }
-"""The five checks, in the order the report shows them."""
+"""The six checks, in the order the report shows them."""
 
 
 def run_check(name: str, m: TaskMetrics) -> Check:
@@ -395,5 +438,5 @@ def run_check(name: str, m: TaskMetrics) -> Check:
 
 
 def run_checks(m: TaskMetrics) -> dict[str, Check]:
-    """All five checks of one task, by name."""
+    """All six checks of one task, by name."""
     return {name: run_check(name, m) for name in CHECKS}

@@ -46,17 +46,15 @@ def summary_table(result_set: Path) -> str:
     seeds, omegas = params["seeds"], params["omegas"]
     tasks = [t for t in TASK_COLUMNS if t in params["tasks"]]
     m = result_set / "metrics"
-    rows = [("π<sub>β</sub>", lambda t, s: m / "evaluate_baseline" / f"{t}-{s}.json")]
-    for w in omegas:
-        rows.append(
-            (f"Ω<sub>H</sub> = {w:g}", lambda t, s, w=w: m / "evaluate" / f"{t}-{float(w)}-{s}.json")
-        )
+    # (row name, stage, item infix): pi_beta's items are <task>-<seed>, Omega's <task>-<w>-<seed>
+    rows = [("π<sub>β</sub>", "evaluate_baseline", "")]
+    rows += [(f"Ω<sub>H</sub> = {w:g}", "evaluate", f"-{float(w)}") for w in omegas]
     head = ["policy", *[title for t in tasks for title, *_ in TASK_COLUMNS[t]]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for name, path in rows:
+    for name, stage, infix in rows:
         cells = [name]
         for t in tasks:
-            files = [path(t, s) for s in seeds]
+            files = [m / stage / f"{t}{infix}-{s}.json" for s in seeds]
             for _, key, scale, fmt in TASK_COLUMNS[t]:
                 v = _mean(files, key)
                 cells.append("—" if v is None else fmt.format(scale * v))

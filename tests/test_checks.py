@@ -1,4 +1,4 @@
-"""The five acceptance checks on synthetic metrics dicts: a passing and a failing case each."""
+"""The six acceptance checks on synthetic metrics dicts: a passing and a failing case each."""
 
 from __future__ import annotations
 
@@ -239,7 +239,36 @@ def test_competent_baseline_passes_and_fails_on_queries() -> None:
 
 def test_competent_baseline_fails_when_pi_beta_does_not_land() -> None:
     c = run_check("competent_baseline", lunar(baseline=[ev(50.0, success_mean=0.6)] * 3))
-    assert c["pass"] is False and c["failures"] == ["success_mean 0.6"]
+    assert c["pass"] is False
+    assert c["failures"] == ["success_mean 0.6", *[f"seed {i}: success_mean 0.6" for i in SEEDS]]
+
+
+def test_competent_baseline_fails_when_one_seed_is_below_its_own_bound() -> None:
+    # mean landed 0.9 passes; seed 2 lands 0.7 < 0.75 on its own
+    seeds = [ev(50.0, success_mean=1.0), ev(50.0, success_mean=1.0), ev(50.0, success_mean=0.7)]
+    c = run_check("competent_baseline", lunar(baseline=seeds))
+    assert c["pass"] is False and c["failures"] == ["seed 2: success_mean 0.7"]
+    assert c["per_seed"]["success_mean"] == {"0": 1.0, "1": 1.0, "2": 0.7}
+
+
+def test_no_collapse_names_each_seed_and_omega_outside_its_bound() -> None:
+    assert run_check("no_collapse", lunar())["pass"] is True
+    m = lunar()
+    # the mean crash rate 0.12 would pass a 0.2 bound; seed 1 at 0.3 alone does not
+    one = [ev(85.0, crash_mean=0.03), ev(85.0, crash_mean=0.3), ev(85.0, crash_mean=0.03)]
+    c = run_check("no_collapse", lunar({**m.evaluate, 0.5: one}))
+    assert c["pass"] is False
+    assert c["failures"] == ["seed 1, Omega_H=0.5: crash_mean 0.3 vs bound 0.2"]
+
+
+def test_no_collapse_bounds_hopper_falls_against_that_seeds_pi_beta() -> None:
+    base = [ev(1.2, crash_mean=0.5), ev(1.2, crash_mean=0.0)]
+    evs = {h: [ev(1.3, crash_mean=0.6), ev(1.3, crash_mean=0.15)] for h in (0.0, 1.0)}
+    m = lunar(evs, baseline=base, task="hopper", seeds=(0, 1))
+    assert run_check("no_collapse", m)["pass"] is True  # 0.6 <= 0.5 + 0.2, 0.15 <= 0 + 0.2
+    evs[1.0] = [ev(1.3, crash_mean=0.6), ev(1.3, crash_mean=0.25)]
+    c = run_check("no_collapse", lunar(evs, baseline=base, task="hopper", seeds=(0, 1)))
+    assert c["failures"] == ["seed 1, Omega_H=1.0: crash_mean 0.25 vs bound 0.2"]
 
 
 def test_competent_lunar_on_the_env_reward_is_undecided() -> None:
@@ -257,7 +286,8 @@ def test_competent_hopper_is_about_pi_beta_on_the_learned_reward() -> None:
     assert c["pass"] is True
     falls = [ev(1.2, env_return_mean=1500.0, crash_mean=0.5, distance_mean=6.0)] * 3
     c = run_check("competent_baseline", lunar(baseline=falls, task="hopper"))
-    assert c["pass"] is False and c["failures"] == ["crash_mean 0.5"]
+    assert c["pass"] is False
+    assert c["failures"] == ["crash_mean 0.5", *[f"seed {i}: crash_mean 0.5" for i in SEEDS]]
 
 
 def test_competent_hopper_must_move_forward_not_stand() -> None:
@@ -285,4 +315,5 @@ def test_a_task_without_thresholds_is_undecided_but_shape_still_runs() -> None:
         "baseline_kept",
         "preference_moved",
         "competent_baseline",
+        "no_collapse",
     }

@@ -61,7 +61,9 @@ def test_pooled_seeds_give_the_checks_of_one_run(two_runs, tmp_path: Path) -> No
     m = pool(params, [Source(a, (0, 1)), Source(b, (2,))], out)
     got = json.loads((out / "metrics" / "checks.json").read_text())
     want = json.loads((SET / "metrics" / "checks.json").read_text())["social_nav"]
-    assert got == {"social_nav": want}
+    # the set's checks were computed before check 6 (no_collapse) existed
+    assert {k: v for k, v in got["social_nav"].items() if k in want} == want
+    assert set(got) == {"social_nav"} and set(got["social_nav"]) - set(want) == {"no_collapse"}
     prov = json.loads((out / "metrics" / "pool.json").read_text())
     assert [(s["dir"], s["seeds"]) for s in prov["sources"]] == [(str(a), [0, 1]), (str(b), [2])]
     assert m["files_copied"] == prov["files_copied"] > 0
