@@ -687,11 +687,14 @@ stages:
       python -m stages.cli report --params params.yaml --out reports/index.html
       --metrics reports/metrics/report.json --checks reports/metrics/checks.json
       --summary-pattern "reports/metrics/summary/{task}.json"
+      --front-pattern "reports/front/{task}.tsv"
       --queries reports/metrics/queries.json
       --metrics-pattern "reports/metrics/{stage}/{item}.json"
       --curve-pattern "reports/plots/{stage}/{item}.tsv"
       --filmstrip-pattern "reports/media/{stage}/{item}.png"
       --clip-pattern "reports/media/{stage}/{item}.mp4"
+      --recording-pattern "reports/recordings/{item}.rrd"
+      --baseline-recording-pattern "reports/recordings/baseline/{item}.rrd"
     deps:
       - prefpipe/__init__.py
       - prefpipe/checks.py
@@ -701,6 +704,7 @@ stages:
       - prefpipe/io.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/items.py
+      - prefpipe/recording.py
       - prefpipe/registration.py
       - prefpipe/report
       - prefpipe/shapes.py
@@ -723,6 +727,7 @@ stages:
       - reports/metrics/evaluate
       - reports/plots
       - reports/media
+      - reports/recordings  # the path images' scenes
     params:
       - profile
       - tasks
@@ -746,3 +751,14 @@ stages:
       # What `dvc metrics show` / `dvc metrics diff` / `dvc exp show` list: a few numbers a task.
       - reports/metrics/summary:
           cache: false
+    plots:
+      # The trade-off front per task: each policy at its mean over seeds (`dvc plots diff`
+      # compares runs and profiles); the intervals are the _low / _high columns.
+      - reports/front:
+          cache: false
+          template: scatter
+          title: "Trade-off front: baseline objective against the preference metric"
+          x: baseline
+          y: metric
+          x_label: baseline objective (env return; social_nav success %)
+          y_label: preference metric (Table I)

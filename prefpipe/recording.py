@@ -33,7 +33,7 @@ import rerun.blueprint as rrb
 import rerun_bindings
 from rerun.chunk import Chunk, RrdReader
 
-from prefpipe.data import Episode
+from prefpipe.data import DataError, Episode
 from prefpipe.io import atomic_path
 from prefpipe.shapes import Arrows, Boxes, Capsules, Circles, Color, Shape, Strips
 from prefpipe.tasks import Task
@@ -339,3 +339,94 @@ def _canonicalize(data: bytes, name: str, random_ids: Sequence[str]) -> bytes:
             raise RuntimeError(f"store id {rid} not found in the rrd")
         result = result.replace(rid.encode(), fixed.encode())
     return result
+
+
+# --- Reading a scene back ------------------------------------------------------------------
+
+Scene = tuple[dict[str, Shape], dict[str, dict[int, Shape]]]
+"""One episode's static shapes, and per entity its shape at each step it was drawn."""
+
+
+def _unpack_colors(packed: Sequence[int]) -> np.ndarray:
+    """Rerun's 0xRRGGBBAA colours as ``[N, 4]`` uint8."""
+    c = np.asarray(packed, dtype=np.uint32)
+    return np.stack([(c >> s) & 0xFF for s in (24, 16, 8, 0)], axis=1).astype(np.uint8)
+
+
+def _shape_of(archetype: str, row: Mapping[str, Any]) -> Shape | None:
+    """The shape that :func:`_components` wrote as one row of ``archetype``'s columns (None for
+    an archetype this reader does not know)."""
+    col = {k.split(":", 1)[1]: v for k, v in row.items() if k.startswith(f"{archetype}:")}
+    colors = _unpack_colors(col.get("colors") or [])
+
+    def arr(key: str, dim: int) -> np.ndarray:
+        return np.asarray(col[key], dtype=np.float64).reshape(-1, dim)
+
+    def unflip(a: np.ndarray) -> np.ndarray:
+        return a * np.array([1.0, -1.0])
+
+    if archetype in ("LineStrips2D", "LineStrips3D"):
+        dim = 2 if archetype.endswith("2D") else 3
+        strips = [np.asarray(s, dtype=np.float64).reshape(-1, dim) for s in col["strips"]]
+        strips = [unflip(s) for s in strips] if dim == 2 else strips
+        radii = col.get("radii")
+        return Strips(strips, colors, float(radii[0]) if radii else None)
+    if archetype == "Points2D":
+        return Circles(unflip(arr("positions", 2)), np.asarray(col["radii"], float), colors)
+    if archetype == "Arrows2D":
+        return Arrows(unflip(arr("origins", 2)), unflip(arr("vectors", 2)), colors)
+    if archetype == "Capsules3D":
+        return Capsules(
+            arr("translations", 3),
+            arr("quaternions", 4),
+            np.asarray(col["lengths"], float),
+            np.asarray(col["radii"], float),
+            colors,
+        )
+    if archetype == "Boxes3D":
+        return Boxes(arr("centers", 3), arr("half_sizes", 3), arr("quaternions", 4), colors)
+    return None
+
+
+def read_scene(path: Path, episode: int = 0) -> Scene:
+    """The scene of one episode of a recording that :func:`record_episodes` wrote: what the
+    task drew (:meth:`Task.draw_static`, :meth:`Task.draw_step`, or the feature tracks of the
+    fallback), in world coordinates (y up again), without the scalars.
+
+    Raises:
+        DataError: ``path`` is not a readable recording or holds no such episode.
+    """
+    root = f"/episode_{episode}/scene/"
+    static: dict[str, Shape] = {}
+    steps: dict[str, dict[int, Shape]] = {}
+    try:
+        with warnings.catch_warnings():  # we write no footer (see the module doc)
+            warnings.simplefilter("ignore")
+            reader = RrdReader(path)
+            stores = reader.recordings()
+            chunks = list(reader.stream(store=stores[0])) if stores else []
+    except (OSError, ValueError, RuntimeError) as err:
+        raise DataError(f"{path}: not a readable Rerun recording ({err})") from None
+    for chunk in chunks:
+        entity = chunk.entity_path
+        if not entity.startswith(root):
+            continue
+        name = entity[len(root) :]
+        rb = chunk.to_record_batch()
+        names = [n for n in rb.schema.names if ":" in n]
+        if not names:
+            continue
+        archetype = names[0].split(":", 1)[0]
+        cols = {n: rb.column(n).to_pylist() for n in names}
+        times = rb.column(TIMELINE).to_pylist() if TIMELINE in rb.schema.names else None
+        for i in range(rb.num_rows):
+            shape = _shape_of(archetype, {n: cols[n][i] for n in names})
+            if shape is None:
+                continue
+            if times is None:
+                static[name] = shape
+            else:
+                steps.setdefault(name, {})[int(times[i])] = shape
+    if not static and not steps:
+        raise DataError(f"{path}: no scene of episode {episode} in this recording")
+    return static, {k: dict(sorted(v.items())) for k, v in steps.items()}

@@ -26,9 +26,10 @@ def _report(
     summary_pattern: str,
     queries: Path,
     spec: QueriesSpec,
+    front_pattern: str | None,
 ) -> dict[str, Any]:
     result = build_report(params, paths, out, params_path, spec)
-    result.write(checks, queries, summary_pattern)
+    result.write(checks, queries, summary_pattern, front_pattern)
     return result.metrics
 
 
@@ -41,6 +42,10 @@ def main(
     queries: Annotated[
         Path, typer.Option(help="the queries-to-level table, per task and variant (JSON)")
     ],
+    front_pattern: Annotated[
+        str | None,
+        typer.Option(help="per-task trade-off front TSV (a DVC plot), with {task}"),
+    ] = None,
     queries_variant: Annotated[
         list[str] | None,
         typer.Option(
@@ -51,6 +56,12 @@ def main(
     curve_pattern: Pattern = "reports/plots/{stage}/{item}.tsv",
     filmstrip_pattern: Pattern = "reports/media/{stage}/{item}.png",
     clip_pattern: Pattern = "reports/media/{stage}/{item}.mp4",
+    recording_pattern: Annotated[
+        str, typer.Option(help="evaluate's Rerun recordings, with {item}")
+    ] = "reports/recordings/{item}.rrd",
+    baseline_recording_pattern: Annotated[
+        str, typer.Option(help="evaluate_baseline's Rerun recordings, with {item}")
+    ] = "reports/recordings/baseline/{item}.rrd",
     params: ParamsOpt = PARAMS,
 ) -> None:
     """Writes OUT (index.html), CHECKS and one summary per task from every item in params."""
@@ -59,8 +70,19 @@ def main(
             raise typer.BadParameter(
                 f"{summary_pattern!r} has no {{task}}", param_hint="--summary-pattern"
             )
+        if front_pattern is not None and "{task}" not in front_pattern:
+            raise typer.BadParameter(
+                f"{front_pattern!r} has no {{task}}", param_hint="--front-pattern"
+            )
         p = load(params)
-        paths = ReportPaths(metrics_pattern, curve_pattern, filmstrip_pattern, clip_pattern)
+        paths = ReportPaths(
+            metrics_pattern,
+            curve_pattern,
+            filmstrip_pattern,
+            clip_pattern,
+            recording_pattern,
+            baseline_recording_pattern,
+        )
         variants: dict[str, str] = {}
         for v in queries_variant or []:
             name, sep, pattern = v.partition("=")
@@ -84,4 +106,5 @@ def main(
             summary_pattern,
             queries,
             spec,
+            front_pattern,
         )

@@ -1,5 +1,5 @@
 """The report from synthetic metrics files (2 tasks x 2 Omegas x 2 seeds), its checks.json and
-summaries, its offline-ness, and the filmstrip of a replayed episode."""
+summaries and fronts, its offline-ness, and the filmstrip of a replayed episode."""
 
 from __future__ import annotations
 
@@ -106,6 +106,8 @@ def _run_stage(tree: Path) -> Any:
         "reports/metrics/queries.json",
         "--summary-pattern",
         "reports/metrics/summary/{task}.json",
+        "--front-pattern",
+        "reports/front/{task}.tsv",
     ]
     return CliRunner().invoke(build(argv), argv)
 
@@ -134,10 +136,34 @@ def test_report_sections(tree: Path) -> None:
     assert re.search(r"<td>sweep</td><td>8</td><td>400\.0</td>", html)
     # figures: lunar's baseline curve drawn, social_nav's missing in its place
     assert "<svg" in html and "π_β learning curve: not run" in html
-    assert html.count('<img alt="filmstrip" src="data:image/png;base64,') == 2  # lunar's strips
+    # no recording: lunar's filmstrips stand in for its path images, social_nav has neither
+    assert html.count('<img class="strip" alt="filmstrip" src="data:image/png;base64,') == 2
     assert "clip not found: <code>reports/media/evaluate/lunar-1.0-0.mp4</code>" in html
-    assert "filmstrip not found: <code>reports/media/evaluate_baseline/social_nav-0.png" in html
+    assert (
+        "recording not found: <code>reports/recordings/baseline/social_nav-0.rrd</code> (not run)"
+        in html
+    )
     assert SKIPPED in html  # in the task's list of inputs not run
+
+
+def test_the_front_section_and_its_tsv(tree: Path) -> None:
+    assert _run_stage(tree).exit_code == 0
+    html = (tree / "reports/index.html").read_text()
+    assert html.count("Choosing Ω") == 2 and html.count("Hypervolume of the Ω policies") == 2
+    assert "Hypervolume of the Ω policies</b>: 1.569 <span>95% CI [1.498, 1.640], 2 seeds" in html
+    # lunar, keep 95%: Omega_H = 1 keeps 95.8% (and 90%, 80%): 3 rows naming it
+    lunar = html[html.index("Choosing Ω") : html.index("Acceptance checks")]
+    assert lunar.count("<td>1.00</td>") == 3 and "95.8%" in lunar
+    # pi_beta and Omega_H = 0 tie: both are non-dominated, and so is Omega_H = 1
+    rows = (tree / "reports/front/lunar.tsv").read_text().splitlines()
+    assert rows[0].split("\t")[:3] == ["policy", "omega_human", "baseline"]
+    cells = [r.split("\t") for r in rows[1:]]
+    assert [c[0] for c in cells] == ["pi_beta", "omega_h=0", "omega_h=1"]
+    assert [c[8] for c in cells] == ["1", "1", "1"]
+    assert float(cells[2][2]) == pytest.approx(230.5) and float(cells[2][5]) == 80.5
+    # social navigation's baseline objective is success, in %
+    sn = (tree / "reports/front/social_nav.tsv").read_text().splitlines()
+    assert float(sn[1].split("\t")[2]) == pytest.approx(90.0)
 
 
 def test_report_is_offline(tree: Path) -> None:
@@ -164,7 +190,9 @@ def test_checks_json_and_summaries(tree: Path) -> None:
     assert sn["effect"]["pass"] is None and "social_nav-1.0-1" in sn["effect"]["why"]
     assert sn["baseline_kept"]["pass"] is None and sn["competent_baseline"]["pass"] is True
     summary = json.loads((tree / "reports/metrics/summary/lunar.json").read_text())
-    assert summary == {"pi_beta": 50.5, "wH0.0": 50.5, "wH1.0": 80.5}
+    # hv per seed s: Omega_H 0 is pi_beta, (1, 1); Omega_H 1 is (1 - 10 / (240 + s),
+    # 1 + 30 / (50 + s)): 1 + 0.9583 x 0.6 = 1.575 and 1 + 0.9585 x 0.5882 = 1.5638
+    assert summary == {"pi_beta": 50.5, "wH0.0": 50.5, "wH1.0": 80.5, "hv": 1.57}
     metrics = json.loads((tree / "reports/metrics/report.json").read_text())
     assert metrics["inputs_missing"] >= 1 and metrics["checks_undecided"] >= 2
     assert metrics["sweep_items_drifted"] == 0  # no sweep curve in the tree: none decided
@@ -182,6 +210,12 @@ def test_the_audit_warns_of_a_failure_ending_that_pays_as_much_as_living(tree: P
     html = (tree / "reports/index.html").read_text()
     assert html.count("a failure ending pays as much as living on") == 1
     assert "seed 0: R^_H pays +0.310 per step after a crash, at or above its +0.040" in html
+    # rows in words, the warning's cell coloured (seed 0's), its neighbour not
+    assert "R^<sub>H</sub> per step after a crash" in html
+    assert "R^<sub>H</sub> per step while the episode lives (mean)" in html
+    row = html[html.index("R^<sub>H</sub> per step after a crash") :].split("</tr>")[0]
+    assert '<td class="warn">0.310</td><td>-0.200</td>' in row
+    assert html.count('<td class="warn">') == 1 and "How to read it" in html
     assert "seed 1:" not in html.split("a failure ending pays")[1].split("</p>")[0]
     metrics = json.loads((tree / "reports/metrics/report.json").read_text())
     assert metrics["audit_warnings"] == 1
@@ -212,7 +246,7 @@ def test_dvc_metrics_show_of_the_summaries_fits_80_columns(tree: Path, tmp_path:
     (repo / "reports/metrics").mkdir(parents=True)
     shutil.copytree(tree / "reports/metrics/summary", repo / "reports/metrics/summary")
     # the third task's file, with a long name and wide values
-    s = {"pi_beta": 0.987, "wH0.0": 1.02, "wH1.0": -123.0}
+    s = {"pi_beta": 0.987, "wH0.0": 1.02, "wH1.0": -123.0, "hv": 1.23}
     _write(repo / "reports/metrics/summary/social_nav.json", s)
     (repo / "dvc.yaml").write_text("metrics:\n  - reports/metrics/summary\n")
     subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
@@ -221,7 +255,7 @@ def test_dvc_metrics_show_of_the_summaries_fits_80_columns(tree: Path, tmp_path:
         [dvc, "metrics", "show"], cwd=repo, check=True, capture_output=True, text=True
     ).stdout
     lines = [ln for ln in out.splitlines() if ln.strip()]
-    assert len(lines) == 3 and "wH1.0" in lines[0]
+    assert len(lines) == 3 and "wH1.0" in lines[0] and "hv" in lines[0]
     assert max(len(ln) for ln in lines) <= 80, out
 
 
@@ -411,3 +445,18 @@ def test_bad_queries_params_are_one_error_naming_the_key(
     res = CliRunner().invoke(build(argv), argv)
     assert res.exit_code != 0 and f"report.{key}" in res.output, res.output
     assert not (tree / "reports/index.html").exists()
+
+
+def test_audit_row_names_read_as_words() -> None:
+    from prefpipe.report.tables import audit_row_name
+
+    assert audit_row_name("audit_human_kendall_pi_beta") == (
+        "rank agreement of R^<sub>H</sub> with the true reward, π<sub>β</sub>'s episodes"
+    )
+    assert audit_row_name("audit_beta_n_collision") == (
+        "episodes ending in a collision (for R^<sub>β</sub>)"
+    )
+    assert audit_row_name("audit_human_absorbing_crash", "hopper") == (
+        "R^<sub>H</sub> per step after a fall"
+    )
+    assert audit_row_name("audit_something_new") == "audit_something_new"

@@ -19,8 +19,10 @@ import jinja2
 from prefpipe.checks import run_checks
 from prefpipe.config import Params
 from prefpipe.io import atomic_path, write_metrics
+from prefpipe.recording import Scene, read_scene
 from prefpipe.report.drift import training_drift
 from prefpipe.report.footer import footer, timings
+from prefpipe.report.front import front_rows, task_front
 from prefpipe.report.inputs import (
     ReportPaths,
     TaskInputs,
@@ -29,7 +31,8 @@ from prefpipe.report.inputs import (
     read_curve,
     seed_item,
 )
-from prefpipe.report.plots import queries_plot, task_plots
+from prefpipe.report.paths import path_images
+from prefpipe.report.plots import front_plot, queries_plot, task_plots
 from prefpipe.report.queries import QueriesSpec, queries_table
 from prefpipe.report.tables import audit, human_seeds, summary, table_one, table_two
 from prefpipe.tasks import get_task
@@ -52,14 +55,22 @@ class ReportResult:
     queries: dict[str, dict[str, Any] | None]
     """task -> its queries-to-level table (``reports/metrics/queries.json``; None for a task
     with no Omega_H = 1 policy)."""
+    fronts: dict[str, list[dict[str, Any]]]
+    """task -> its trade-off front, one row per policy (the DVC plot's TSV)."""
 
-    def write(self, checks: Path, queries: Path, summary_pattern: str) -> None:
-        """Writes the checks, the queries table and one summary per task (``{task}`` in
-        ``summary_pattern``); the metrics are the caller's to write."""
+    def write(
+        self, checks: Path, queries: Path, summary_pattern: str, front_pattern: str | None = None
+    ) -> None:
+        """Writes the checks, the queries table, one summary per task (``{task}`` in
+        ``summary_pattern``) and, given ``front_pattern``, one front TSV per task; the metrics
+        are the caller's to write."""
         write_metrics(self.checks, checks)
         write_metrics(self.queries, queries)
         for task, s in self.summaries.items():
             write_metrics(s, Path(summary_pattern.format(task=task)))
+        for task, rows in self.fronts.items():
+            if front_pattern is not None:
+                write_front(rows, Path(front_pattern.format(task=task)))
 
 
 def _data_uri(path: Path, mime: str) -> str | None:
@@ -69,24 +80,57 @@ def _data_uri(path: Path, mime: str) -> str | None:
 
 
 def _media(params: Params, paths: ReportPaths, task: str, omegas: list[float]) -> dict[str, Any]:
-    """pi_beta's and the top Omega_H policy's filmstrips and clips, from the first seed."""
+    """pi_beta's and the top Omega_H policy's path images (from their recordings, at one
+    scale), filmstrips and clips, from the first seed."""
     seed, top = params.seeds[0], max(omegas)
-    out = []
+    out: list[dict[str, Any]] = []
+    scenes: list[Scene] = []
     for label, stage, item in (
-        (f"Ω<sub>H</sub> = {top:g}", "evaluate", omega_item(task, top, seed)),
         ("π<sub>β</sub>", "evaluate_baseline", seed_item(task, seed)),
+        (f"Ω<sub>H</sub> = {top:g}", "evaluate", omega_item(task, top, seed)),
     ):
         strip, clip = paths.filmstrip_of(stage, item), paths.clip_of(stage, item)
+        rec = paths.recording_of(stage, item)
+        if rec.is_file():
+            scenes.append(read_scene(rec))
         out.append(
             {
                 "label": label,
+                "path": None,
+                "recording_path": str(rec),
                 "strip": _data_uri(strip, "image/png"),
                 "clip": _data_uri(clip, "video/mp4"),
                 "strip_path": str(strip),
                 "clip_path": str(clip),
             }
         )
+    images = iter(path_images(scenes) if scenes else [])
+    for row in out:
+        if Path(row["recording_path"]).is_file():
+            img = next(images)
+            row["path"] = "data:image/png;base64," + base64.b64encode(img.png).decode("ascii")
+            row["path_size"] = img.size
     return {"seed": seed, "top": top, "rows": out}
+
+
+FRONT_COLUMNS = (
+    "policy", "omega_human", "baseline", "baseline_low", "baseline_high",
+    "metric", "metric_low", "metric_high", "nondominated", "seeds",
+)  # fmt: skip
+"""The front TSV's columns (``baseline``: the task's baseline objective, in the report's unit;
+``_low`` / ``_high``: the 95% interval over seeds, empty with one seed)."""
+
+
+def write_front(rows: list[dict[str, Any]], path: Path) -> None:
+    """The front of one task as a TSV, rewritten whole (atomically)."""
+    lines = ["\t".join(FRONT_COLUMNS)]
+    lines += ["\t".join(_tsv(r[c]) for c in FRONT_COLUMNS) for r in rows]
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _tsv(v: Any) -> str:
+    return repr(float(v)) if isinstance(v, float) else str(v)
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
@@ -145,6 +189,24 @@ def _task_context(
     ]
     base_points = [e for e in inp.per_seed["evaluate_baseline"] if e is not None]
     human, oracle = human_seeds(inp)
+    front = task_front(inp)
+    front["digits"] = 1 if unit == "%" else 3
+    obj = front["objective"]
+    plots = task_plots(
+        inp.task,
+        metric_label,
+        inp.baseline_curves,
+        inp.sweep_curves,
+        points,
+        base_points,
+    )
+    plots["front"] = front_plot(
+        front["points"],
+        obj.name + (f" ({obj.unit})" if obj.unit else ""),
+        metric_label,
+        f"{inp.task}: the trade-off front",
+        obj.scale,
+    )
     return {
         "name": inp.task,
         "task": task,
@@ -153,14 +215,8 @@ def _task_context(
         "table2": table_two(inp, unit, w),
         "checks": run_checks(inp.metrics(w)),
         "audit": audit(inp),
-        "plots": task_plots(
-            inp.task,
-            metric_label,
-            inp.baseline_curves,
-            inp.sweep_curves,
-            points,
-            base_points,
-        ),
+        "plots": plots,
+        "front": front,
         "media": _media(params, paths, inp.task, list(inp.omegas)),
         "queries": _queries(params, inp, spec, metric_label),
         "drift": training_drift(inp.seeds, inp.sweep_curves, spec.window, spec.keep),
@@ -220,7 +276,8 @@ def build_report(
         "total_stage_seconds": time["total_seconds"],
     }
     summaries = {
-        inp.task: summary(inp, params.task_config(inp.task).preference_weight) for inp in inputs
+        inp.task: summary(inp, params.task_config(inp.task).preference_weight, t["front"])
+        for inp, t in zip(inputs, tasks, strict=True)
     }
     tables = {
         t["name"]: None
@@ -228,4 +285,5 @@ def build_report(
         else {k: v for k, v in t["queries"].items() if k != "plots"}
         for t in tasks
     }
-    return ReportResult(metrics, checks, summaries, tables)
+    fronts = {t["name"]: front_rows(t["front"]) for t in tasks}
+    return ReportResult(metrics, checks, summaries, tables, fronts)

@@ -47,6 +47,14 @@ class ReportPaths:
     filmstrip: str = "reports/media/{stage}/{item}.png"
     """evaluate's (and evaluate_baseline's) strip of its first evaluation episode."""
     clip: str = "reports/media/{stage}/{item}.mp4"
+    recording: str = "reports/recordings/{item}.rrd"
+    """evaluate's Rerun recording of its episodes (``{item}`` only: the path images' scene)."""
+    baseline_recording: str = "reports/recordings/baseline/{item}.rrd"
+    """evaluate_baseline's (pi_beta's) recording."""
+
+    def recording_of(self, stage: str, item: str) -> Path:
+        pattern = self.baseline_recording if stage == "evaluate_baseline" else self.recording
+        return Path(pattern.format(item=item))
 
     def metrics_of(self, stage: str, item: str) -> Path:
         return Path(self.metrics.format(stage=stage, item=item))

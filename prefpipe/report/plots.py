@@ -207,3 +207,60 @@ def queries_plot(
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1), frameon=False)
     return _svg(fig)
+
+
+def _whiskers(iv: Mapping[str, Any], scale: float = 1.0) -> tuple[float, list[float]]:
+    """Mean and the [below, above] lengths of its interval's whiskers (0 with one seed)."""
+    m = iv["mean"] * scale
+    if iv["low"] is None or iv["high"] is None:
+        return m, [0.0, 0.0]
+    return m, [m - iv["low"] * scale, iv["high"] * scale - m]
+
+
+def front_plot(
+    points: Sequence[Mapping[str, Any]], xlabel: str, ylabel: str, title: str, x_scale: float = 1.0
+) -> str | None:
+    """Each policy at its mean over seeds with 95% whiskers on both axes: the non-dominated ones
+    joined and filled, the dominated ones faded; pi_beta a black square. None: nothing ran."""
+    pts = [p for p in points if p["x"] is not None and p["y"] is not None]
+    if not pts:
+        return None
+    fig, ax = _axes((5.6, 3.9))
+    cmap = plt.get_cmap("viridis")
+    for p in pts:
+        x, xerr = _whiskers(p["x"], x_scale)
+        y, yerr = _whiskers(p["y"])
+        h = p["omega_human"]
+        color = "k" if h is None else cmap(h)
+        alpha = 1.0 if p["nondominated"] else 0.3
+        ax.errorbar(
+            [x],
+            [y],
+            xerr=[[xerr[0]], [xerr[1]]],
+            yerr=[[yerr[0]], [yerr[1]]],
+            fmt="s" if h is None else "o",
+            ms=7,
+            color=color,
+            mfc=color if p["nondominated"] else "white",
+            mec=color,
+            ecolor=color,
+            elinewidth=1.0,
+            capsize=2.5,
+            alpha=alpha,
+            zorder=3,
+        )
+        text = r"$\pi_\beta$" if h is None else f"{h:g}"
+        ax.annotate(
+            text, (x, y), xytext=(5, 4), textcoords="offset points", fontsize=8, alpha=alpha
+        )
+    front = sorted((p["x"]["mean"] * x_scale, p["y"]["mean"]) for p in pts if p["nondominated"])
+    if len(front) > 1:
+        ax.plot(*zip(*front, strict=True), color="C3", lw=1.2, zorder=2)
+    ax.plot([], [], color="C3", lw=1.2, marker="o", mfc="C3", mec="C3", label="non-dominated")
+    ax.plot([], [], ls="", marker="o", mfc="white", mec="grey", alpha=0.5, label="dominated")
+    ax.plot([], [], ls="", marker="s", color="k", label=r"$\pi_\beta$")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title + r" (labels: $\Omega_H$; whiskers: 95% interval over seeds)", fontsize=9)
+    return _svg(fig)

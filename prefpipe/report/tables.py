@@ -259,9 +259,60 @@ def audit_warnings(flat: Mapping[str, Any], seed: int) -> list[str]:
     return out
 
 
+ENDING_NAMES = {"crash": "a crash", "success": "a success", "collision": "a collision"}
+"""The audit's endings in words; Hopper's ``crash`` is a fall (:data:`TASK_ENDING_NAMES`)."""
+TASK_ENDING_NAMES = {"hopper": {"crash": "a fall"}}
+POLICY_NAMES = {
+    "pi_beta": "π<sub>β</sub>'s episodes",
+    "pi_beta_sampled": "π<sub>β</sub>'s noisy episodes",
+    "random": "a random policy's episodes",
+    "all": "all episodes",
+}
+REWARD_NAMES = {"beta": "R^<sub>β</sub>", "human": "R^<sub>H</sub>"}
+
+
+def audit_row_name(key: str, task: str = "") -> str:
+    """What an ``audit_*`` key measures, in words (HTML); the key itself when unknown."""
+    endings = ENDING_NAMES | TASK_ENDING_NAMES.get(task, {})
+    parts = key.removeprefix("audit_").split("_", 1)
+    if len(parts) < 2 or parts[0] not in REWARD_NAMES:
+        return {"audit_seconds": "time the audit took (s)"}.get(key, key)
+    r, rest = REWARD_NAMES[parts[0]], parts[1]
+    if rest.startswith("absorbing_"):
+        end = rest.removeprefix("absorbing_")
+        return f"{r} per step after {endings.get(end, end)}"
+    if rest.startswith("n_"):
+        end = rest.removeprefix("n_")
+        return f"episodes ending in {endings.get(end, end)} (for {r})"
+    if rest.startswith("kendall_"):
+        pol = rest.removeprefix("kendall_")
+        return f"rank agreement of {r} with the true reward, {POLICY_NAMES.get(pol, pol)}"
+    return {
+        "live_reward": f"{r} per step while the episode lives (mean)",
+        "pair_accuracy": f"{r} orders fresh segment pairs as the oracle (share)",
+        "pairs": "fresh pairs the oracle answers strictly",
+        "preference_accuracy": f"{r} agrees with the oracle where the preference decides (share)",
+        "preference_pairs": "pairs the preference decides (R<sub>β</sub> alone would differ)",
+    }.get(rest, key)
+
+
+def _warned(key: str, flat: Mapping[str, Any] | None) -> bool:
+    """Whether ``key``'s cell is a warning of :func:`audit_warnings` (a failure ending paying at
+    least the living mean)."""
+    if flat is None:
+        return False
+    for name in AUDITED:
+        for kind in FAILURE_ENDINGS:
+            if key == f"audit_{name}_absorbing_{kind}":
+                live, v = flat.get(f"audit_{name}_live_reward"), flat.get(key)
+                return isinstance(live, int | float) and isinstance(v, int | float) and v >= live
+    return False
+
+
 def audit(inp: TaskInputs) -> dict[str, Any]:
-    """The ``audit_*`` keys of fit_reward and train_baseline per seed, whatever they hold, and
-    :func:`audit_warnings` per stage."""
+    """The ``audit_*`` keys of fit_reward and train_baseline per seed, whatever they hold, named
+    in words (:func:`audit_row_name`), each cell flagged ``warn`` where :func:`audit_warnings`
+    warns, and those warnings per stage."""
     out: dict[str, Any] = {}
     for stage in ("train_baseline", "fit_reward"):
         per_seed = inp.per_seed[stage]
@@ -271,7 +322,12 @@ def audit(inp: TaskInputs) -> dict[str, Any]:
             "keys": keys,
             "not_run": [s for s, f in zip(inp.seeds, flat, strict=True) if f is None],
             "rows": [
-                {"key": k, "cells": ["not run" if f is None else f.get(k, "—") for f in flat]}
+                {
+                    "key": k,
+                    "name": audit_row_name(k, inp.task),
+                    "cells": ["not run" if f is None else f.get(k, "—") for f in flat],
+                    "warn": [_warned(k, f) for f in flat],
+                }
                 for k in keys
             ],
             "warnings": [
@@ -290,12 +346,19 @@ def _sig(v: float | None, digits: int = 3) -> float | None:
     return round(v, max(0, digits - 1 - math.floor(math.log10(abs(v)))))
 
 
-def summary(inp: TaskInputs, weight: float) -> dict[str, float | None]:
+def summary(
+    inp: TaskInputs, weight: float, front: Mapping[str, Any] | None = None
+) -> dict[str, float | None]:
     """The task's metric (mean over seeds, 3 significant digits) for pi_beta and the two extreme
-    Omega_H: three short keys, so that ``dvc metrics show`` of all tasks fits 80 columns."""
+    Omega_H, and the front's hypervolume (``hv``, mean over seeds; see
+    :mod:`prefpipe.report.front`): four short keys, so that ``dvc metrics show`` of all tasks
+    fits 80 columns."""
     row = Row("metric", "metric")
     out = {"pi_beta": _sig(cell(row, inp.per_seed["evaluate_baseline"], weight, None)["mean"])}
     hs = sorted(inp.omegas)
     for h in dict.fromkeys([hs[0], hs[-1]]):
         out[f"wH{h}"] = _sig(cell(row, inp.per_omega["evaluate"][h], weight, None)["mean"])
+    if front is not None:
+        hv = front["hv"]["interval"]
+        out["hv"] = None if hv is None else _sig(hv["mean"])
     return out
