@@ -29,6 +29,7 @@ COMMANDS = {
     "report": "report",
     "export-policy": "export_policy",
     "pool": "pool",
+    "compare": "compare",
     "repro": "repro",
     "repro-item": "repro",
 }
