@@ -2,8 +2,9 @@
 
 Each check returns ``{"pass": True | False | None, "rule": ..., <the numbers behind it>}``;
 ``None`` means it could not be decided (an input not run, fewer than 2 seeds for an interval,
-no thresholds for a plug-in task) and ``"why"`` says so. ``n`` is the number of seeds; paired
-differences are taken per seed. The thresholds are in :data:`THRESHOLDS`, one row per task.
+a task that sets no competence bar, an unknown task) and ``"why"`` says so. ``n`` is the number
+of seeds; paired differences are taken per seed. Each task's thresholds are its
+:attr:`prefpipe.tasks.Task.thresholds` (a :class:`TaskThresholds`, defined in its module).
 """
 
 from __future__ import annotations
@@ -11,10 +12,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from scipy import stats
+
+from prefpipe.tasks import get_task
+from prefpipe.tasks.base import Bound, TaskThresholds
 
 Metrics = Mapping[str, Any]
 Check = dict[str, Any]
@@ -37,105 +41,6 @@ PAPER_TABLE_II: dict[str, dict[str, dict[str, float]]] = {
     }
 }
 
-Kind = Literal["min", "max", "min_vs_base", "max_vs_base", "min_ratio"]
-
-
-@dataclass(frozen=True)
-class Bound:
-    """One bound on an evaluation key (``<key>`` of evaluate's JSON, a mean over episodes).
-
-    ``min`` / ``max``: value >= / <= ``limit``. ``min_vs_base`` / ``max_vs_base``: value >= base -
-    ``limit`` / <= base + ``limit``, base being pi_beta's. ``min_ratio``: value >= ``limit`` x
-    base, written base - (1 - limit) |base| so that a negative base still asks for "not much
-    worse".
-    """
-
-    key: str
-    kind: Kind
-    limit: float
-
-    def bound(self, base: float | None) -> float:
-        if self.kind in ("min", "max"):
-            return self.limit
-        if base is None:
-            raise ValueError(f"{self.key}: a bound relative to pi_beta needs pi_beta's value")
-        if self.kind == "min_vs_base":
-            return base - self.limit
-        if self.kind == "max_vs_base":
-            return base + self.limit
-        return base - (1 - self.limit) * abs(base)
-
-    def ok(self, value: float, base: float | None) -> bool:
-        b = self.bound(base)
-        return value <= b if self.kind.startswith("max") else value >= b
-
-
-@dataclass(frozen=True)
-class TaskThresholds:
-    """The acceptance thresholds of one task (rates are fractions: 10 points is 0.10)."""
-
-    effect_abs: float | None = None
-    """(1) mean D >= this, in the metric's units."""
-    effect_rel: float | None = None
-    """(1) mean D >= this x the mean metric at Omega_H = 0."""
-    kept: tuple[Bound, ...] = ()
-    """(3) bounds at every Omega, against pi_beta."""
-    competent: tuple[Bound, ...] = ()
-    """(5) bounds on pi_beta's own evaluation."""
-    baseline_reward: str | None = None
-    """(5) the reward pi_beta must be trained on (``estimated``: R^_beta), if any."""
-    max_baseline_queries: int | None = None
-    """(5) most oracle queries pi_beta's R^_beta may use."""
-    competent_each: tuple[Bound, ...] = ()
-    """(5) bounds on each seed's pi_beta on its own (the mean's bounds are ``competent``)."""
-    collapse: tuple[Bound, ...] = ()
-    """(6) bounds at every seed and every Omega on its own, against that seed's pi_beta."""
-
-
-# Effect thresholds are half the paper's gain from Omega_H = 0 to 1 (Table I): lunar
-# (81.6 - 54.6) / 2 = 13.5 points; hopper (1.16 / 0.97 - 1) / 2 = 9.8%; social_nav
-# (0.51 / 0.37 - 1) / 2 = 18.9%. tests/test_checks.py recomputes them from PAPER_TABLE_I.
-THRESHOLDS: dict[str, TaskThresholds] = {
-    "lunar": TaskThresholds(
-        effect_abs=13.5,
-        kept=(
-            Bound("success_mean", "min_vs_base", 0.10),
-            Bound("crash_mean", "max", 0.10),
-            Bound("timeout_mean", "max", 0.10),
-            Bound("env_return_mean", "min_ratio", 0.8),
-        ),
-        competent=(Bound("success_mean", "min", 0.90), Bound("env_return_mean", "min", 200.0)),
-        baseline_reward="estimated",
-        max_baseline_queries=1400,
-        competent_each=(Bound("success_mean", "min", 0.75),),
-        collapse=(Bound("crash_mean", "max", 0.20), Bound("timeout_mean", "max", 0.20)),
-    ),
-    "hopper": TaskThresholds(
-        effect_rel=0.098,
-        kept=(Bound("crash_mean", "max_vs_base", 0.10), Bound("env_return_mean", "min_ratio", 0.8)),
-        # Issue 9's bar (return >= 1,000, falls <= 10%) and ours: >= 2 m forward. Standing
-        # still to the time limit earns the 1,000 from the healthy reward alone (measured: a
-        # pi_beta on R^_beta passed the issue's bar by standing, 0.35 m in 1,000 steps).
-        competent=(
-            Bound("env_return_mean", "min", 1000.0),
-            Bound("crash_mean", "max", 0.10),
-            Bound("distance_mean", "min", 2.0),
-        ),
-        baseline_reward="estimated",  # issue 9: "Hopper on R^_beta"
-        competent_each=(Bound("crash_mean", "max", 0.25),),
-        collapse=(Bound("crash_mean", "max_vs_base", 0.20),),
-    ),
-    "social_nav": TaskThresholds(
-        effect_rel=0.189,
-        kept=(
-            Bound("success_mean", "min_vs_base", 0.10),
-            Bound("collision_mean", "max_vs_base", 0.05),
-            Bound("env_return_mean", "min_ratio", 0.75),
-        ),
-        competent=(Bound("success_mean", "min", 0.80),),
-        collapse=(Bound("collision_mean", "max_vs_base", 0.10),),
-    ),
-}
 SPEARMAN_MIN = 0.8
 """(2) Spearman correlation of Omega_H with the mean metric."""
 ORACLE_DROP_MAX = 0.2
@@ -218,9 +123,10 @@ def _per_seed(m: TaskMetrics, key: str, h: float | None) -> list[float]:
 
 
 def _thresholds(m: TaskMetrics) -> TaskThresholds:
-    if m.task not in THRESHOLDS:
-        raise _Undecided(f"no thresholds for task {m.task!r} in prefpipe.checks.THRESHOLDS")
-    return THRESHOLDS[m.task]
+    try:
+        return get_task(m.task).thresholds
+    except KeyError as err:
+        raise _Undecided(f"no thresholds: {err.args[0]}") from None
 
 
 def _mean(m: TaskMetrics, key: str, h: float | None) -> float:
@@ -352,6 +258,8 @@ def check_preference_moved(m: TaskMetrics) -> Check:
 def check_competent_baseline(m: TaskMetrics) -> Check:
     """(5) pi_beta does its task: the paper's bar per task (lunar: on R^_beta, few queries)."""
     th = _thresholds(m)
+    if not (th.competent or th.competent_each or th.baseline_reward or th.max_baseline_queries):
+        raise _Undecided(f"task {m.task!r} sets no competence bar (its thresholds' competent)")
     rewards = sorted({str(t.get("reward")) for t in m.train_baseline if t is not None})
     if th.baseline_reward is not None or th.max_baseline_queries is not None:
         if any(t is None for t in m.train_baseline):

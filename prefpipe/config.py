@@ -385,6 +385,7 @@ class Params(Section):
         check(len(set(scratch)) == len(scratch), "scratch.tasks", scratch, "list each task once")
         why = f"must be one of tasks ({', '.join(self.tasks)})"
         for name in scratch:
+            check(name in known, "scratch.tasks", name, unknown)
             check(name in self.tasks, "scratch.tasks", name, why)
         seeds = list(self.seeds)
         check(len(set(seeds)) == len(seeds), "seeds", seeds, "seeds must be distinct")

@@ -3,7 +3,9 @@
 ``profiles/<name>.yaml`` holds only the keys in which a profile differs from the base.
 :func:`compose` lays it over the base; :func:`write_profile_params` writes the full params file
 of a profile (the tests do, in temporary copies of the repo); :func:`exp_set_params` turns it
-into ``dvc exp run -S`` overrides. ``make repro PROFILE=<name>`` runs ``python -m
+into ``dvc exp run -S`` overrides. A profile's ``scratch.tasks`` names the tasks it would run
+from scratch; composed, it keeps those of them that ``tasks`` lists (:func:`overlay_for`), so a
+profile runs with any ``tasks``. ``make repro PROFILE=<name>`` runs ``python -m
 prefpipe.profiles <name>``: the profile as a DVC experiment of that name in a temporary
 workspace, so no tracked file is rewritten and ``dvc exp show`` compares profiles side by side.
 """
@@ -22,6 +24,7 @@ from typing import Any
 import yaml
 
 from prefpipe.config import Params, ParamsError, params_from_dict
+from prefpipe.tasks import available_tasks
 from prefpipe.validation import read_yaml_mapping
 
 
@@ -37,6 +40,29 @@ def compose(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, An
             else value
         )
     return out
+
+
+def overlay_for(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
+    """``overlay``, where it sets ``tasks`` or ``scratch.tasks``, with the composed
+    ``scratch.tasks`` cut to the composed ``tasks``, as params require: a profile's from-scratch
+    runs go to those of its tasks that are run. A name that is no task at all is kept, for
+    params to refuse."""
+    scratch = overlay.get("scratch")
+    sets_scratch = isinstance(scratch, Mapping) and "tasks" in scratch
+    if not (sets_scratch or "tasks" in overlay):
+        return dict(overlay)
+    data = compose(base, overlay)
+    tasks, names = data.get("tasks"), (data.get("scratch") or {}).get("tasks")
+    if not isinstance(tasks, list) or not isinstance(names, list):
+        return dict(overlay)  # params say what is wrong
+    known = available_tasks()
+    kept = [t for t in names if t in tasks or t not in known]
+    if kept == names:
+        return dict(overlay)
+    return {
+        **overlay,
+        "scratch": {**(scratch if isinstance(scratch, Mapping) else {}), "tasks": kept},
+    }
 
 
 def _read_mapping(path: Path, *, empty_ok: bool = False) -> dict[str, Any]:
@@ -56,7 +82,7 @@ def profile_params(base_path: Path | str, profile_path: Path | str) -> dict[str,
         ParamsError: naming the profile file, the dotted key and the bad value.
     """
     base = _read_mapping(Path(base_path))
-    data = compose(base, _read_mapping(Path(profile_path), empty_ok=True))
+    data = compose(base, overlay_for(base, _read_mapping(Path(profile_path), empty_ok=True)))
     params_from_dict(data, f"{profile_path} (over {base_path})")
     return data
 
@@ -133,7 +159,7 @@ def exp_set_params(base_path: Path | str, profile_path: Path | str) -> list[str]
     """
     profile_params(base_path, profile_path)
     base = _read_mapping(Path(base_path))
-    overlay = _read_mapping(Path(profile_path), empty_ok=True)
+    overlay = overlay_for(base, _read_mapping(Path(profile_path), empty_ok=True))
     return [arg for o in _overrides(base, overlay, "") for arg in ("-S", o)]
 
 

@@ -13,13 +13,14 @@ from scipy import stats
 
 from prefpipe.checks import (
     PAPER_TABLE_I,
-    THRESHOLDS,
     TaskMetrics,
     preference_return,
     run_check,
     run_checks,
     t_interval,
 )
+from prefpipe.tasks import get_task
+from prefpipe.tasks.base import Bound, TaskThresholds, default_thresholds
 
 SEEDS = (0, 1, 2)
 
@@ -94,10 +95,11 @@ def test_t_interval_closed_form() -> None:
 
 def test_effect_thresholds_are_half_the_papers_gain() -> None:
     p = PAPER_TABLE_I
-    assert THRESHOLDS["lunar"].effect_abs == pytest.approx((p["lunar"][1.0] - p["lunar"][0.0]) / 2)
+    lunar_th = get_task("lunar").thresholds
+    assert lunar_th.effect_abs == pytest.approx((p["lunar"][1.0] - p["lunar"][0.0]) / 2)
     for task in ("hopper", "social_nav"):
         gain = p[task][1.0] / p[task][0.0] - 1
-        assert THRESHOLDS[task].effect_rel == pytest.approx(gain / 2, abs=5e-4)
+        assert get_task(task).thresholds.effect_rel == pytest.approx(gain / 2, abs=5e-4)
 
 
 def test_preference_return_is_read_or_recovered_from_the_oracle_return() -> None:
@@ -305,9 +307,41 @@ def test_competent_social_nav_needs_only_success() -> None:
     assert run_check("competent_baseline", m)["pass"] is False
 
 
-def test_a_task_without_thresholds_is_undecided_but_shape_still_runs() -> None:
+def test_default_thresholds_bound_the_outcomes_a_task_declares() -> None:
+    th = default_thresholds(("success", "crash", "timeout"))
+    assert th.effect_rel == 0.10 and th.effect_abs is None and th.competent == ()
+    assert th.kept == (
+        Bound("success_mean", "min_vs_base", 0.10),
+        Bound("crash_mean", "max_vs_base", 0.10),
+        Bound("env_return_mean", "min_ratio", 0.8),
+    )
+    assert [b.key for b in th.collapse] == ["success_mean", "crash_mean", "env_return_mean"]
+    # a task that declares no outcome still has bounds on env return, so checks 3 and 6 decide
+    assert [b.key for b in default_thresholds(()).kept] == ["env_return_mean"]
+
+
+def test_a_task_on_default_thresholds_decides_all_but_its_competence(monkeypatch) -> None:
+    from prefpipe.tasks.base import Task
+
+    monkeypatch.setattr(type(get_task("hopper")), "thresholds", Task.thresholds)
+    th = get_task("hopper").thresholds
+    assert th == default_thresholds(("crash",)) and th != TaskThresholds()
+    out = run_checks(lunar(task="hopper"))
+    assert out["effect"]["pass"] is True and out["effect"]["rule"].endswith("10.0% x metric(0)")
+    assert out["baseline_kept"]["pass"] is True and out["no_collapse"]["pass"] is True
+    assert out["competent_baseline"]["pass"] is None
+    assert "sets no competence bar" in out["competent_baseline"]["why"]
+    bad = lunar(task="hopper").evaluate | {1.0: [ev(85.0, env_return_mean=100.0)] * 3}
+    c = run_check("no_collapse", lunar(bad, task="hopper"))
+    # half of pi_beta's 240 is 120: every seed's 100 is below it
+    want = [f"seed {s}, Omega_H=1.0: env_return_mean 100 vs bound 120" for s in SEEDS]
+    assert c["failures"] == want
+
+
+def test_an_unknown_task_is_undecided_but_shape_still_runs() -> None:
     out = run_checks(lunar(task="my_task"))
-    assert out["effect"]["pass"] is None and "THRESHOLDS" in out["effect"]["why"]
+    assert out["effect"]["pass"] is None
+    assert out["effect"]["why"].startswith("no thresholds: unknown task 'my_task'")
     assert out["shape"]["pass"] is True
     assert set(out) == {
         "effect",

@@ -417,6 +417,29 @@ def test_exp_set_params_through_dvc_gives_the_composed_profile(
         assert args == []
 
 
+@pytest.mark.parametrize("profile", PROFILES)
+def test_every_profile_runs_with_any_tasks(profile: str, tmp_path: Path) -> None:
+    """A profile's scratch.tasks keep those that ``tasks`` runs (smoke's and paper's name lunar
+    and hopper), so ``tasks: [<new task>]`` runs under every profile."""
+    profile_path = ROOT / "profiles" / f"{profile}.yaml"
+    for tasks in (["social_nav"], ["hopper", "social_nav"]):
+        base = copy.deepcopy(BASE_DICT) | {"tasks": tasks}
+        (tmp_path / "params.yaml").write_text(yaml.safe_dump(base))
+        p = params_from_dict(profile_params(tmp_path / "params.yaml", profile_path))
+        full = params_from_dict(profile_params(BASE, profile_path))
+        assert p.tasks == tuple(tasks)
+        assert p.scratch.tasks == tuple(t for t in full.scratch.tasks if t in tasks)
+        args = exp_set_params(tmp_path / "params.yaml", profile_path)
+        if full.scratch.tasks:
+            assert f"++scratch.tasks={list(p.scratch.tasks)}" in args
+
+
+def test_a_profiles_scratch_task_that_is_no_task_is_an_error(tmp_path: Path) -> None:
+    (tmp_path / "p.yaml").write_text("scratch: {tasks: [walker, lunar]}\n")
+    with pytest.raises(ParamsError, match=r"scratch.tasks = 'walker': unknown task; available"):
+        profile_params(BASE, tmp_path / "p.yaml")
+
+
 def test_human_seed_must_be_a_run_seed(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["human"]["seed"] = 3

@@ -460,3 +460,31 @@ def test_audit_row_names_read_as_words() -> None:
         "R^<sub>H</sub> per step after a fall"
     )
     assert audit_row_name("audit_something_new") == "audit_something_new"
+
+
+def test_table_one_names_the_outcomes_as_the_task_does() -> None:
+    from prefpipe.report.tables import table_rows
+
+    def outcome_rows(outcomes, evals):
+        rows = table_rows(outcomes, "metric", "", evals)
+        return [(r.key, r.name) for r in rows if r.rate]
+
+    assert outcome_rows(get_task("hopper").outcomes, []) == [("crash_mean", "falls")]
+    assert outcome_rows(get_task("lunar").outcomes, [])[0] == ("success_mean", "landed")
+    # a task that names none: those of the four generic outcomes its evaluation recorded
+    evals = [{"crash_mean": 0.1, "timeout_mean": 0.9, "distance_mean": 3.0}]
+    assert outcome_rows({}, evals) == [("crash_mean", "crash"), ("timeout_mean", "time-out")]
+
+
+def test_table_two_is_at_the_largest_omega_swept(tree: Path) -> None:
+    assert _run_stage(tree).exit_code == 0
+    html = (tree / "reports/index.html").read_text()
+    assert "synthetic oracle at Ω<sub>H</sub> = 1</h3>" in html and "paper 1.39" in html
+    params = yaml.safe_load((tree / "params.yaml").read_text())
+    params["omegas"] = [0.0]  # Omega_H = 1 removed: its table is at 0, without paper values
+    (tree / "params.yaml").write_text(yaml.safe_dump(params))
+    res = _run_stage(tree)
+    assert res.exit_code == 0, res.output
+    html = (tree / "reports/index.html").read_text()
+    assert "synthetic oracle at Ω<sub>H</sub> = 0</h3>" in html
+    assert "Real (human labels)" in html and "paper 1.39" not in html

@@ -211,7 +211,7 @@ def _task_context(
         "name": inp.task,
         "task": task,
         "config": cfg,
-        "table1": table_one(inp, task.metric_name, unit, w),
+        "table1": table_one(inp, task.metric_name, unit, w, task.outcomes),
         "table2": table_two(inp, unit, w),
         "checks": run_checks(inp.metrics(w)),
         "audit": audit(inp),

@@ -32,34 +32,29 @@ def _rate(key: str, name: str) -> Row:
     return Row(key, name, "%", 100.0, 1, rate=True)
 
 
-OUTCOME_ROWS: dict[str, tuple[Row, ...]] = {
-    "lunar": (
-        _rate("success_mean", "landed"),
-        _rate("crash_mean", "crash"),
-        _rate("timeout_mean", "time-out"),
-    ),
-    "hopper": (_rate("crash_mean", "falls"),),
-    "social_nav": (_rate("success_mean", "success"), _rate("collision_mean", "collisions")),
-}
-"""Each task's outcome rates in Table I (a plug-in task shows the ones its evaluation has)."""
 GENERIC_OUTCOMES = (
     _rate("success_mean", "success"),
     _rate("crash_mean", "crash"),
     _rate("timeout_mean", "time-out"),
     _rate("collision_mean", "collisions"),
 )
+"""Table I's outcome rows of a task that names none (:attr:`prefpipe.tasks.Task.outcomes`):
+those its evaluation recorded."""
 
 
-def table_rows(task: str, metric_name: str, metric_unit: str, evals: list[Metrics]) -> list[Row]:
-    """Table I's rows for ``task``: its metric, env return, outcomes, true R_p and R_H returns."""
+def table_rows(
+    outcomes: Mapping[str, str], metric_name: str, metric_unit: str, evals: list[Metrics]
+) -> list[Row]:
+    """Table I's rows: the task's metric, env return, outcome rates (``outcomes``: the task's
+    episode_stats keys and their row names), true R_p and R_H returns."""
     digits = 1 if metric_unit == "%" else 3
-    outcomes = OUTCOME_ROWS.get(task) or tuple(
+    rows = tuple(_rate(f"{k}_mean", name) for k, name in outcomes.items()) or tuple(
         r for r in GENERIC_OUTCOMES if any(r.key in e for e in evals)
     )
     return [
         Row("metric", metric_name, metric_unit, 1.0, digits),
         Row("env_return_mean", "env return (R<sub>β</sub>)"),
-        *outcomes,
+        *rows,
         Row("preference_return_mean", "true R<sub>p</sub> return"),
         Row("oracle_return_mean", "true R<sub>H</sub> (oracle) return"),
     ]
@@ -125,13 +120,20 @@ def _paper_metric(task: str, h: float | None, unit: str) -> str | None:
     return f"paper {paper[key]:g}{unit}{note}"
 
 
-def table_one(inp: TaskInputs, metric_name: str, metric_unit: str, weight: float) -> dict[str, Any]:
-    """Table I of one task: ``columns`` (pi_beta, then each Omega_H) and ``rows`` of cells."""
+def table_one(
+    inp: TaskInputs,
+    metric_name: str,
+    metric_unit: str,
+    weight: float,
+    outcomes: Mapping[str, str],
+) -> dict[str, Any]:
+    """Table I of one task: ``columns`` (pi_beta, then each Omega_H) and ``rows`` of cells;
+    ``outcomes`` as in :func:`table_rows`."""
     base = inp.per_seed["evaluate_baseline"]
     evals = [e for e in base if e] + [
         e for rs in inp.per_omega["evaluate"].values() for e in rs if e
     ]
-    rows = table_rows(inp.task, metric_name, metric_unit, evals)
+    rows = table_rows(outcomes, metric_name, metric_unit, evals)
     cols: list[tuple[str, float | None, Sequence[Metrics | None]]] = [("π<sub>β</sub>", None, base)]
     cols += [
         (f"Ω<sub>H</sub> = {h:g}", h, inp.per_omega["evaluate"][h]) for h in sorted(inp.omegas)
@@ -182,11 +184,13 @@ def teacher_rows(inp: TaskInputs) -> list[dict[str, Any]]:
 
 
 def table_two(inp: TaskInputs, metric_unit: str, weight: float) -> dict[str, Any] | None:
-    """Table II (pi_beta, 100% synthetic, Real at Omega_H = 1), when any seed has human labels,
-    and a row per simulated teacher (:func:`teacher_rows`) when the label stage ran them."""
+    """Table II (pi_beta, 100% synthetic, Real at the largest Omega_H swept, ``omega_human``:
+    the paper's is 1), when any seed has human labels, and a row per simulated teacher
+    (:func:`teacher_rows`) when the label stage ran them."""
     human, oracle = human_seeds(inp)
     teachers = teacher_rows(inp)
-    with_humans = bool(human) and 1.0 in inp.omegas
+    top = max(inp.omegas)
+    with_humans = bool(human)
     if not with_humans and not teachers:
         return None
     cols = {
@@ -194,22 +198,32 @@ def table_two(inp: TaskInputs, metric_unit: str, weight: float) -> dict[str, Any
         "synthetic": "100% HR., synthetic oracle",
         "real": "Real (human labels)",
     }
-    rows = _policy_rows(inp, metric_unit, weight, human, oracle) if with_humans else []
-    return {"columns": list(cols.values()), "rows": rows + teachers, "human_seeds": human}
+    rows = _policy_rows(inp, top, metric_unit, weight, human, oracle) if with_humans else []
+    return {
+        "columns": list(cols.values()),
+        "rows": rows + teachers,
+        "human_seeds": human,
+        "omega_human": top,
+    }
 
 
 def _policy_rows(
-    inp: TaskInputs, metric_unit: str, weight: float, human: list[int], oracle: list[int]
+    inp: TaskInputs,
+    h: float,
+    metric_unit: str,
+    weight: float,
+    human: list[int],
+    oracle: list[int],
 ) -> list[dict[str, Any]]:
-    """The paper's rows: the metric and env return of pi_beta, of the sweep at Omega_H = 1 on
-    the oracle's seeds and on the human-labelled seeds."""
-    ev = dict(zip(inp.seeds, inp.per_omega["evaluate"][1.0], strict=True))
+    """The paper's rows: the metric and env return of pi_beta, of the sweep at Omega_H ``h`` on
+    the oracle's seeds and on the human-labelled seeds (the paper's values only at h = 1)."""
+    ev = dict(zip(inp.seeds, inp.per_omega["evaluate"][h], strict=True))
     cols = {
         "pi_beta": inp.per_seed["evaluate_baseline"],
         "synthetic": [ev[s] for s in oracle],
         "real": [ev[s] for s in human],
     }
-    paper = PAPER_TABLE_II.get(inp.task, {})
+    paper = PAPER_TABLE_II.get(inp.task, {}) if h == 1.0 else {}
     digits = 1 if metric_unit == "%" else 3
     rows = []
     for key, name, d in (("metric", "metric", digits), ("env_return_mean", "env return", 1)):

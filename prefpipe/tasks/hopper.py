@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
-from prefpipe.tasks.base import Task
+from prefpipe.tasks.base import Bound, Task, TaskThresholds
 
 if TYPE_CHECKING:
     from prefpipe.shapes import Shape
@@ -50,6 +50,24 @@ class HopperTask(Task):
     feature_names = ("z", "angle", "vx")
     metric_name = "mean torso height"
     metric_unit = "m"
+    outcomes: Mapping[str, str] = {"crash": "falls"}
+    # Effect: half the paper's relative gain from Omega_H = 0 to 1 (Table I), (1.16 / 0.97 - 1)
+    # / 2 = 9.8% (tests/test_checks.py recomputes it from prefpipe.checks.PAPER_TABLE_I).
+    thresholds = TaskThresholds(
+        effect_rel=0.098,
+        kept=(Bound("crash_mean", "max_vs_base", 0.10), Bound("env_return_mean", "min_ratio", 0.8)),
+        # Issue 9's bar (return >= 1,000, falls <= 10%) and ours: >= 2 m forward. Standing
+        # still to the time limit earns the 1,000 from the healthy reward alone (measured: a
+        # pi_beta on R^_beta passed the issue's bar by standing, 0.35 m in 1,000 steps).
+        competent=(
+            Bound("env_return_mean", "min", 1000.0),
+            Bound("crash_mean", "max", 0.10),
+            Bound("distance_mean", "min", 2.0),
+        ),
+        baseline_reward="estimated",  # issue 9: "Hopper on R^_beta"
+        competent_each=(Bound("crash_mean", "max", 0.25),),
+        collapse=(Bound("crash_mean", "max_vs_base", 0.20),),
+    )
 
     def features(self, obs: np.ndarray, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
         return np.asarray(obs[:, [0, 1, 5]], dtype=np.float32)

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
-from prefpipe.tasks.base import Task
+from prefpipe.tasks.base import Bound, Task, TaskThresholds
 
 if TYPE_CHECKING:
     from prefpipe.shapes import Shape
@@ -46,6 +46,23 @@ class LunarTask(Task):
     feature_names = ("x", "y", "vx", "vy", "leg_left", "leg_right")
     metric_name = "airborne steps right of the pad"
     metric_unit = "%"
+    outcomes: Mapping[str, str] = {"success": "landed", "crash": "crash", "timeout": "time-out"}
+    # Effect: half the paper's gain from Omega_H = 0 to 1 (Table I), (81.6 - 54.6) / 2 = 13.5
+    # points (tests/test_checks.py recomputes it from prefpipe.checks.PAPER_TABLE_I).
+    thresholds = TaskThresholds(
+        effect_abs=13.5,
+        kept=(
+            Bound("success_mean", "min_vs_base", 0.10),
+            Bound("crash_mean", "max", 0.10),
+            Bound("timeout_mean", "max", 0.10),
+            Bound("env_return_mean", "min_ratio", 0.8),
+        ),
+        competent=(Bound("success_mean", "min", 0.90), Bound("env_return_mean", "min", 200.0)),
+        baseline_reward="estimated",
+        max_baseline_queries=1400,
+        competent_each=(Bound("success_mean", "min", 0.75),),
+        collapse=(Bound("crash_mean", "max", 0.20), Bound("timeout_mean", "max", 0.20)),
+    )
 
     def features(self, obs: np.ndarray, infos: Sequence[Mapping[str, Any]]) -> np.ndarray:
         return np.asarray(obs[:, [0, 1, 2, 3, 6, 7]], dtype=np.float32)

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
-from prefpipe.tasks.base import Task
+from prefpipe.tasks.base import Bound, Task, TaskThresholds
 
 if TYPE_CHECKING:
     from prefpipe.shapes import Shape
@@ -59,6 +59,19 @@ class SocialNavTask(Task):
     feature_names = FEATURES
     metric_name = "normalized SFM force intensity"
     metric_unit = ""
+    outcomes: Mapping[str, str] = {"success": "success", "collision": "collisions"}
+    # Effect: half the paper's relative gain from Omega_H = 0 to 1 (Table I), (0.51 / 0.37 - 1)
+    # / 2 = 18.9% (tests/test_checks.py recomputes it from prefpipe.checks.PAPER_TABLE_I).
+    thresholds = TaskThresholds(
+        effect_rel=0.189,
+        kept=(
+            Bound("success_mean", "min_vs_base", 0.10),
+            Bound("collision_mean", "max_vs_base", 0.05),
+            Bound("env_return_mean", "min_ratio", 0.75),
+        ),
+        competent=(Bound("success_mean", "min", 0.80),),
+        collapse=(Bound("collision_mean", "max_vs_base", 0.10),),
+    )
 
     def register(self) -> None:
         import prefpipe.envs  # noqa: F401  (registers prefpipe/SocialNav-v0)
