@@ -16,6 +16,7 @@ stages:
     deps:
       - prefpipe/__init__.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/human/__init__.py
@@ -26,6 +27,7 @@ stages:
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/baseline.py
       - prefpipe/pipeline/curves.py
+      - prefpipe/pipeline/items.py
       - prefpipe/pipeline/models.py
       - prefpipe/pipeline/online.py
       - prefpipe/pipeline/oracles.py
@@ -80,6 +82,7 @@ stages:
       - prefpipe/__init__.py
       - prefpipe/audit.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/human/__init__.py
@@ -88,6 +91,7 @@ stages:
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/items.py
       - prefpipe/pipeline/rollouts.py
       - prefpipe/policy_checks.py
       - prefpipe/policy_io.py
@@ -126,11 +130,13 @@ stages:
     deps:
       - prefpipe/__init__.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/io.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/items.py
       - prefpipe/pipeline/queries.py
       - prefpipe/registration.py
       - prefpipe/reward_model.py
@@ -163,6 +169,7 @@ stages:
         - prefpipe/__init__.py
         - prefpipe/clips.py
         - prefpipe/config.py
+        - prefpipe/config_sections.py
         - prefpipe/data.py
         - prefpipe/envs
         - prefpipe/human/__init__.py
@@ -171,6 +178,7 @@ stages:
         - prefpipe/io.py
         - prefpipe/pairs.py
         - prefpipe/pipeline/__init__.py
+        - prefpipe/pipeline/items.py
         - prefpipe/pipeline/queries.py
         - prefpipe/pipeline/render.py
         - prefpipe/registration.py
@@ -207,6 +215,7 @@ stages:
       deps:
         - prefpipe/__init__.py
         - prefpipe/config.py
+        - prefpipe/config_sections.py
         - prefpipe/data.py
         - prefpipe/envs
         - prefpipe/human/__init__.py
@@ -218,6 +227,7 @@ stages:
         - prefpipe/pairs.py
         - prefpipe/pipeline/__init__.py
         - prefpipe/pipeline/hits.py
+        - prefpipe/pipeline/items.py
         - prefpipe/pipeline/queries.py
         - prefpipe/registration.py
         - prefpipe/reward_model.py
@@ -255,6 +265,7 @@ stages:
     deps:
       - prefpipe/__init__.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/human/__init__.py
@@ -311,6 +322,7 @@ stages:
       deps:
         - prefpipe/__init__.py
         - prefpipe/config.py
+        - prefpipe/config_sections.py
         - prefpipe/data.py
         - prefpipe/envs
         - prefpipe/human/__init__.py
@@ -352,6 +364,7 @@ stages:
       - prefpipe/__init__.py
       - prefpipe/audit.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/human/__init__.py
@@ -361,6 +374,7 @@ stages:
       - prefpipe/oracle.py
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
+      - prefpipe/pipeline/items.py
       - prefpipe/pipeline/models.py
       - prefpipe/pipeline/oracles.py
       - prefpipe/pipeline/queries.py
@@ -422,6 +436,7 @@ stages:
     deps:
       - prefpipe/__init__.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/human/__init__.py
@@ -505,6 +520,7 @@ stages:
       - prefpipe/audit.py
       - prefpipe/clips.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/filmstrip.py
@@ -570,6 +586,7 @@ stages:
       - prefpipe/audit.py
       - prefpipe/clips.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/filmstrip.py
@@ -630,6 +647,7 @@ stages:
     deps:
       - prefpipe/__init__.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/human/__init__.py
@@ -639,6 +657,7 @@ stages:
       - prefpipe/pairs.py
       - prefpipe/pipeline/__init__.py
       - prefpipe/pipeline/curves.py
+      - prefpipe/pipeline/items.py
       - prefpipe/pipeline/models.py
       - prefpipe/pipeline/online.py
       - prefpipe/pipeline/oracles.py
@@ -699,6 +718,7 @@ stages:
       - prefpipe/__init__.py
       - prefpipe/checks.py
       - prefpipe/config.py
+      - prefpipe/config_sections.py
       - prefpipe/data.py
       - prefpipe/envs
       - prefpipe/io.py

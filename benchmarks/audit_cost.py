@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from prefpipe.config import load_params
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.models import learned_reward_fn, load_reward
 from prefpipe.pipeline.reward import audit_rewards
 from prefpipe.training import set_single_thread
@@ -70,14 +71,13 @@ def main() -> None:
     set_single_thread()
     root, run = args.root, f"{args.task}-{args.seed}"
     params = load_params(root / "params.yaml")
-    r_human = LearnedReward(load_reward(root / "data" / "reward" / f"{run}.pt", params, args.task))
-    r_beta = learned_reward_fn(params, args.task, root / "data" / "reward_beta" / f"{run}.pt")
+    rt = resolve_task(params, args.task)
+    r_human = LearnedReward(load_reward(root / "data" / "reward" / f"{run}.pt", rt))
+    r_beta = learned_reward_fn(rt, root / "data" / "reward_beta" / f"{run}.pt")
     times = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        audit_rewards(
-            params, args.task, args.seed, root / "data" / "baseline" / run, r_human, r_beta
-        )
+        audit_rewards(params, rt, args.seed, root / "data" / "baseline" / run, r_human, r_beta)
         times.append(time.perf_counter() - t0)
     walls = _sweep_walls(root / "reports" / "metrics", run)
     audit = float(np.median(times))

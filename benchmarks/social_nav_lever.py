@@ -16,6 +16,7 @@ from scipy import stats
 
 from prefpipe.config import load_params
 from prefpipe.data import Rollouts, reward_inputs
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.models import load_reward
 
 
@@ -25,7 +26,7 @@ def main() -> None:
     task = run.rsplit("-", 1)[0]
     p = load_params(root / "params.yaml")
     ro = Rollouts.load(root / "data" / "rollouts" / f"{run}.npz")
-    m = load_reward(root / "data" / "reward" / f"{run}.pt", p, task)
+    m = load_reward(root / "data" / "reward" / f"{run}.pt", resolve_task(p, task))
     obs, act, feat = ro.obs, ro.act, ro.features
     w = (act[:, 2].clip(-1, 1) + 1) / 2
     intensity = feat[:, 0]  # w * F

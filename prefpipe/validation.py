@@ -69,6 +69,7 @@ GE1 = rule(lambda v: v >= 1, "must be >= 1")
 GT0 = rule(lambda v: v > 0, "must be > 0")
 UNIT_OC = rule(lambda v: 0 < v <= 1, "must be in (0, 1]")
 UNIT_CO = rule(lambda v: 0 <= v < 1, "must be in [0, 1)")
+UNIT = rule(lambda v: 0 <= v <= 1, "must be in [0, 1]")
 
 
 class Section(BaseModel):

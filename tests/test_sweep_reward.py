@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from prefpipe.config import params_from_dict
-from prefpipe.pipeline.models import input_dim, new_model
+from prefpipe.pipeline.items import resolve_task
+from prefpipe.pipeline.models import new_model
 from prefpipe.pipeline.sweep import baseline_term, standardized
-from prefpipe.tasks import get_task
 from prefpipe.wrappers import EnvReward, LearnedReward, Standardized
 
 
@@ -20,7 +20,8 @@ def _params(smoke_dict: dict, baseline_reward: str):
 
 
 def test_env_baseline_sweeps_on_the_env_reward_itself(smoke_dict: dict, tmp_path: Path) -> None:
-    fn = baseline_term(_params(smoke_dict, "env"), "lunar", tmp_path / "absent.pt")
+    params = _params(smoke_dict, "env")
+    fn = baseline_term(params, resolve_task(params, "lunar"), tmp_path / "absent.pt")
     assert isinstance(fn, EnvReward)  # R^_beta is not read at all
     r = np.array([1.0, -2.0, 3.0], np.float32)
     np.testing.assert_array_equal(fn(np.zeros((3, 8)), np.zeros((3, 2)), r), r)
@@ -29,10 +30,10 @@ def test_env_baseline_sweeps_on_the_env_reward_itself(smoke_dict: dict, tmp_path
 def test_estimated_baseline_sweeps_on_r_beta_hat(smoke_dict: dict, tmp_path: Path) -> None:
     smoke_dict["reward_model"]["bfloat16"] = True  # not the default: it must reach R^_beta
     params = _params(smoke_dict, "estimated")
-    dim = input_dim(get_task("lunar"), params.task_config("lunar"))
-    model = new_model(params, params.task_config("lunar"), dim, seed=0)
+    rt = resolve_task(params, "lunar")
+    model = new_model(params, rt, seed=0)
     model.save(tmp_path / "rb.pt", meta={"task": "lunar", "kind": "beta"})
-    fn = baseline_term(params, "lunar", tmp_path / "rb.pt")
+    fn = baseline_term(params, rt, tmp_path / "rb.pt")
     assert isinstance(fn, LearnedReward)
     assert fn.bfloat16 is True
 

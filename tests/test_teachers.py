@@ -12,6 +12,7 @@ import pytest
 from prefpipe.config import ParamsError, params_from_dict
 from prefpipe.data import DataError, Segments
 from prefpipe.human.answers import PREFER_A, PREFER_B, TIE
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.oracles import heuristic_for, oracle_for, teacher_from, teachers_for
 from prefpipe.report.inputs import TaskInputs
 from prefpipe.report.tables import table_two
@@ -82,7 +83,9 @@ def test_the_oracle_teacher_gives_exactly_todays_labels(smoke_params) -> None:
     b.mask[: q // 3, k // 2 :] = 0  # some absorbing steps
     b.env_reward[: q // 3, k // 2 :] = 0
     cfg = smoke_params.task_config("lunar")
-    teacher = oracle_for(LUNAR, smoke_params, baseline=False, rollouts=rollouts)
+    teacher = oracle_for(
+        resolve_task(smoke_params, "lunar"), smoke_params, baseline=False, rollouts=rollouts
+    )
     assert smoke_params.label.teacher == "oracle" and isinstance(teacher, Teacher)
     mine = teacher.label(a, b, np.random.default_rng(7))
     ref = _today(cfg.preference_weight, 0.1, cfg.tie_threshold, a, b, np.random.default_rng(7))
@@ -93,10 +96,10 @@ def test_the_oracle_teacher_gives_exactly_todays_labels(smoke_params) -> None:
 
 
 def test_the_baseline_heuristic_is_unchanged(smoke_params) -> None:
-    baseline = oracle_for(LUNAR, smoke_params, baseline=True)
+    baseline = oracle_for(resolve_task(smoke_params, "lunar"), smoke_params, baseline=True)
     assert baseline == Teacher.oracle(LUNAR, 0.0, 0.0, 0.0, name="baseline heuristic")
     with pytest.raises(ValueError, match="needs the rollouts"):
-        oracle_for(LUNAR, smoke_params, baseline=False)
+        oracle_for(resolve_task(smoke_params, "lunar"), smoke_params, baseline=False)
 
 
 # --- each teacher against its definition ---------------------------------------------------
@@ -202,15 +205,16 @@ def test_teachers_from_params_scale_their_thresholds_by_the_margin(smoke_params)
     r = make_rollouts(np.random.default_rng(0), n_feat=N_FEAT)
     cfg = smoke_params.task_config("lunar")
     margin = return_margin(r, LUNAR, cfg.preference_weight, cfg.segment_length)
-    ts = teachers_for(LUNAR, smoke_params, r)
+    rt = resolve_task(smoke_params, "lunar")
+    ts = teachers_for(rt, smoke_params, r)
     assert list(ts) == list(smoke_params.label.teachers)
     assert ts["skip"].skip_threshold == pytest.approx(0.1 * margin)
     assert ts["equal"].equal_threshold == pytest.approx(0.1 * abs(margin))
     assert ts["oracle"].equal_threshold == cfg.tie_threshold
     assert ts["oracle"].skip_threshold == -math.inf and ts["myopic"].gamma == 0.9
     assert ts["stochastic"].beta == 1.0 and ts["mistake"].mistake == 0.1
-    assert teacher_from(LUNAR, smoke_params, "myopic", margin) == ts["myopic"]
-    assert heuristic_for(LUNAR, smoke_params) == Teacher.oracle(
+    assert teacher_from(rt, smoke_params, "myopic", margin) == ts["myopic"]
+    assert heuristic_for(rt) == Teacher.oracle(
         LUNAR, cfg.preference_weight, 0.0, cfg.tie_threshold, name="heuristic"
     )
 

@@ -9,11 +9,11 @@ from typing import Any
 from prefpipe.config import Params
 from prefpipe.io import atomic_path, write_tsv
 from prefpipe.pipeline.curves import curve_rows, tail_stats
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.models import REWARD_BETA_FILE
 from prefpipe.pipeline.online import train_from_scratch, train_on_env_reward
 from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.policy_io import save_policy
-from prefpipe.tasks import get_task
 
 
 def train_baseline(
@@ -33,18 +33,18 @@ def train_baseline(
     PPO, the envs (env i: ``1000 * seed + i``) and, with ``estimated``, the reward model and the
     choice of queries.
     """
-    cfg = params.task_config(task_name)
-    task = get_task(task_name)
+    rt = resolve_task(params, task_name)
+    cfg = rt.cfg
     learner = None
     if cfg.baseline_reward == "env":
-        model, venv, rec, timing = train_on_env_reward(params, task_name, seed, progress=progress)
+        model, venv, rec, timing = train_on_env_reward(params, rt, seed, progress=progress)
     else:
         run = train_from_scratch(
             params,
-            task_name,
+            rt,
             seed,
             params.baseline,
-            lambda _: oracle_for(task, params, baseline=True),
+            lambda _: oracle_for(rt, params, baseline=True),
             progress=progress,
         )
         model, venv, rec, timing, learner = run.model, run.venv, run.rec, run.timing, run.learner

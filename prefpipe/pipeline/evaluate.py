@@ -10,11 +10,10 @@ import pandas as pd
 
 from prefpipe.config import Params
 from prefpipe.filmstrip import render_filmstrip
-from prefpipe.pipeline.items import SweepItem
-from prefpipe.pipeline.models import horizon, learned_reward_fn, load_reward
+from prefpipe.pipeline.items import SweepItem, resolve_task
+from prefpipe.pipeline.models import learned_reward_fn, load_reward
 from prefpipe.pipeline.rollouts import run_policy
 from prefpipe.recording import record_episodes
-from prefpipe.tasks import get_task
 from prefpipe.wrappers import LearnedReward, episode_returns, fixed_horizon_return
 
 
@@ -33,15 +32,15 @@ def evaluate_policy(
     ``item.omega`` None evaluates pi_beta itself (``policy_dir`` is then the baseline folder).
     The first episode also becomes a filmstrip (every ``filmstrip_every``-th frame) and a clip.
     """
-    task = get_task(item.task)
-    cfg = params.task_config(item.task)
+    rt = resolve_task(params, item.task)
+    task, cfg = rt.task, rt.cfg
     ev = params.evaluate
     eps = run_policy(task, cfg, policy_dir, ev.episodes, ev.seed, ev.deterministic)
     # The Pareto view needs one yardstick for every policy: the fit_reward stage's R^_H (each
     # sweep item refits its own copy online, which would make J_H incomparable across Omegas).
-    r_human = LearnedReward(load_reward(reward_human, params, item.task))
-    r_beta = learned_reward_fn(params, item.task, reward_beta)
-    limit = horizon(task, cfg)
+    r_human = LearnedReward(load_reward(reward_human, rt))
+    r_beta = learned_reward_fn(rt, reward_beta)
+    limit = rt.horizon
     per_ep = []
     learned: list[dict[str, np.ndarray]] = []
     for ep in eps:

@@ -16,11 +16,10 @@ from prefpipe.human.mturk import import_answers
 from prefpipe.human.published import Published, read_published
 from prefpipe.io import atomic_path
 from prefpipe.pairs import query_segments
-from prefpipe.pipeline.items import label_source
+from prefpipe.pipeline.items import label_source, resolve_task
 from prefpipe.pipeline.oracles import heuristic_for, teachers_for
 from prefpipe.pipeline.queries import load_queries
 from prefpipe.tables import write_table
-from prefpipe.tasks import get_task
 from prefpipe.teachers import label_shares
 
 
@@ -50,17 +49,16 @@ def label_queries(
     queries of one run seed, ``human.seed``: the other seeds' queries are other segments, so
     they keep the teacher. The metrics hold each teacher's :func:`label_shares`.
     """
-    task = get_task(task_name)
-    cfg = params.task_config(task_name)
+    rt = resolve_task(params, task_name)
     rollouts = Rollouts.load(rollouts_path)
     queries = load_queries(queries_path)
-    a, b = query_segments(rollouts, queries, cfg.segment_length)
-    heuristic = heuristic_for(task, params)
+    a, b = query_segments(rollouts, queries, rt.cfg.segment_length)
+    heuristic = heuristic_for(rt)
     label_seed = params.label.seed + seed
     clean = heuristic.label(a, b, np.random.default_rng(label_seed))
     # Every teacher answers the same queries, each with the same seed (the oracle teacher's
     # draws are those of the paper's oracle).
-    teachers = teachers_for(task, params, rollouts)
+    teachers = teachers_for(rt, params, rollouts)
     by_teacher = {n: t.label(a, b, np.random.default_rng(label_seed)) for n, t in teachers.items()}
     chosen = params.label.teacher
     noisy = by_teacher[chosen]
@@ -104,7 +102,7 @@ def label_queries(
         files, queries, task_name, params.human.aggregate, published=published
     )
     human = imported.labels
-    source = label_source(params, task_name, seed)
+    source = label_source(params, rt, seed)
     if source == "human":
         if human.empty:
             raise DataError(

@@ -12,8 +12,8 @@ from stable_baselines3.common.vec_env import VecEnv
 from prefpipe.config import BaselineConfig, Params
 from prefpipe.data import Rollouts
 from prefpipe.oracle import PreferenceSource
-from prefpipe.pipeline.models import input_dim, new_model
-from prefpipe.tasks import get_task
+from prefpipe.pipeline.items import ResolvedTask
+from prefpipe.pipeline.models import new_model
 from prefpipe.training import (
     PreferenceLearner,
     RelabelingPPO,
@@ -41,7 +41,7 @@ class OnlineRun:
 
 def train_from_scratch(
     params: Params,
-    task_name: str,
+    rt: ResolvedTask,
     seed: int,
     schedule: BaselineConfig,
     source: Callable[[Rollouts], PreferenceSource],
@@ -58,11 +58,10 @@ def train_from_scratch(
     seeds PPO, the envs (env i: ``1000 * seed + i``), the reward model and the choice of queries.
     """
     set_single_thread()
-    task = get_task(task_name)
-    cfg = params.task_config(task_name)
+    cfg = rt.cfg
     rng = np.random.default_rng(seed)
-    reward = new_model(params, cfg, input_dim(task, cfg), seed)
-    venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
+    reward = new_model(params, rt, seed)
+    venv, rec = make_venv(rt.task, cfg, oracle_weight=cfg.preference_weight)
     model = make_ppo(venv, cfg.ppo, seed)
     seed_envs(venv, seed)
     model.reward_fn = LearnedReward(reward, bfloat16=params.reward_model.bfloat16)
@@ -91,16 +90,15 @@ def train_from_scratch(
 
 
 def train_on_env_reward(
-    params: Params, task_name: str, seed: int, *, progress: Callable[[str], None] = print
+    params: Params, rt: ResolvedTask, seed: int, *, progress: Callable[[str], None] = print
 ) -> tuple[RelabelingPPO, VecEnv, RecordingVecEnv, dict[str, float]]:
     """Plain PPO on the env reward R_beta for ``task.<name>.baseline_steps`` env steps, seeded
     as :func:`train_from_scratch` is; no reward model (fit_reward fits R^_beta for the audit).
     Returns the policy, its envs, the recorder (``rec.curve``: one row per training episode)
     and the timing figures."""
     set_single_thread()
-    task = get_task(task_name)
-    cfg = params.task_config(task_name)
-    venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
+    cfg = rt.cfg
+    venv, rec = make_venv(rt.task, cfg, oracle_weight=cfg.preference_weight)
     model = make_ppo(venv, cfg.ppo, seed)
     seed_envs(venv, seed)
     model.reward_fn, model.recorder = None, rec

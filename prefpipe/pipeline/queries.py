@@ -11,6 +11,7 @@ import pandas as pd
 from prefpipe.config import Params
 from prefpipe.data import DataError, Rollouts
 from prefpipe.pairs import make_queries
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.tables import LABEL_COLUMNS, join_labels, read_table, write_table
 
 QUERY_COLUMNS = ("query_id", "round", "episode_a", "start_a", "episode_b", "start_b")
@@ -21,7 +22,7 @@ def build_queries(
 ) -> dict[str, Any]:
     """Step 3: uniformly random segment pairs with stable ids, split into rounds (drawn with
     ``queries.seed + seed``, ``seed`` being the run's)."""
-    cfg = params.task_config(task_name)
+    cfg = resolve_task(params, task_name).cfg
     q = params.queries
     rollouts = Rollouts.load(rollouts_path)
     rng = np.random.default_rng(q.seed + seed)

@@ -9,8 +9,8 @@ from prefpipe.clips import render_query_clips
 from prefpipe.config import Params
 from prefpipe.data import Rollouts
 from prefpipe.io import atomic_path
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.queries import load_queries
-from prefpipe.tasks import get_task
 
 
 def render_queries(
@@ -18,8 +18,8 @@ def render_queries(
 ) -> dict[str, Any]:
     """Both clips of every query in ``human.render_rounds``, replayed from the stored seeds and
     actions (so a clip shows exactly the stored segment)."""
-    task = get_task(task_name)
-    cfg = params.task_config(task_name)
+    rt = resolve_task(params, task_name)
+    task, cfg = rt.task, rt.cfg
     rollouts = Rollouts.load(rollouts_path)
     queries = load_queries(queries_path)
     chosen = queries[queries["round"].isin(params.human.render_rounds)]

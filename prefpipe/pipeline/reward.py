@@ -13,12 +13,12 @@ from prefpipe.audit import audit_reward, preference_agreement
 from prefpipe.config import Params
 from prefpipe.data import Rollouts
 from prefpipe.pairs import query_segments
-from prefpipe.pipeline.models import REWARD_BETA_FILE, horizon, load_reward, new_model
+from prefpipe.pipeline.items import ResolvedTask, resolve_task
+from prefpipe.pipeline.models import REWARD_BETA_FILE, load_reward, new_model
 from prefpipe.pipeline.oracles import heuristic_for, oracle_for
 from prefpipe.pipeline.queries import load_labelled
 from prefpipe.pipeline.rollouts import run_policy_batch
 from prefpipe.reward_model import RewardEnsemble, distinct_step_returns, fit_reward_model
-from prefpipe.tasks import get_task
 from prefpipe.training import PreferenceLearner
 from prefpipe.wrappers import LearnedReward, RewardFn, episode_returns
 
@@ -40,12 +40,12 @@ def fit_human_reward(
     error-free queries of these rollouts, whose noisy episodes show the endings pi_beta's
     training rarely did)."""
     torch.set_num_threads(1)  # measured fastest on 2 cores for these small nets
-    cfg = params.task_config(task_name)
+    rt = resolve_task(params, task_name)
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
-    a, b = query_segments(rollouts, joined, cfg.segment_length)
+    a, b = query_segments(rollouts, joined, rt.cfg.segment_length)
     labels = joined[["pref_a", "pref_b"]].to_numpy(dtype=np.float32)
     fit_seed = params.reward_model.seed + seed
-    model = new_model(params, cfg, rollouts.input_dim, fit_seed)
+    model = new_model(params, rt, fit_seed)
     res = fit_reward_model(
         model,
         a,
@@ -55,10 +55,10 @@ def fit_human_reward(
         np.random.default_rng(fit_seed),
         epochs=params.reward_model.epochs,
     )
-    r_beta, beta_fit = refit_baseline_reward(params, task_name, seed, rollouts, baseline_dir)
+    r_beta, beta_fit = refit_baseline_reward(params, rt, seed, rollouts, baseline_dir)
     t0 = time.perf_counter()
     audit = audit_rewards(
-        params, task_name, seed, baseline_dir, LearnedReward(model), LearnedReward(r_beta), model
+        params, rt, seed, baseline_dir, LearnedReward(model), LearnedReward(r_beta), model
     )
     audit_seconds = time.perf_counter() - t0  # benchmarks/audit_cost.py: vs a sweep item's
     model.save(out_path, meta={"task": task_name, "kind": "human", "queries": len(labels)})
@@ -77,26 +77,26 @@ def fit_human_reward(
 
 
 def refit_baseline_reward(
-    params: Params, task_name: str, seed: int, rollouts: Rollouts, baseline_dir: Path
+    params: Params, rt: ResolvedTask, seed: int, rollouts: Rollouts, baseline_dir: Path
 ) -> tuple[RewardEnsemble, dict[str, float]]:
     """R^_beta on ``beta_refit_queries`` queries of ``rollouts`` labelled by the 0%-error
     heuristic on R_beta: the baseline stage's, warm-start refitted (``estimated``; none: as it
     is), or, with ``task.<name>.baseline_reward: env`` (train_baseline fits none), a new model
     seeded with ``seed`` as train_baseline's would be, fitted on them from scratch."""
     rm = params.reward_model
-    fresh = params.task_config(task_name).baseline_reward == "env"
+    fresh = rt.cfg.baseline_reward == "env"
     if fresh:
-        model = new_model(params, params.task_config(task_name), rollouts.input_dim, seed)
+        model = new_model(params, rt, seed)
     else:
-        model = load_reward(baseline_dir / REWARD_BETA_FILE, params, task_name)
+        model = load_reward(baseline_dir / REWARD_BETA_FILE, rt)
     if rm.beta_refit_queries == 0:  # params validation: only with ``estimated``
         return model, {}
     q = params.queries
     learner = PreferenceLearner(
         model,
-        oracle_for(get_task(task_name), params, baseline=True),
+        oracle_for(rt, params, baseline=True),
         rm,
-        params.task_config(task_name).segment_length,
+        rt.cfg.segment_length,
         end_fraction=q.end_fraction,
         tail_fraction=q.tail_fraction,
         pairing=q.pairing,
@@ -110,7 +110,7 @@ def refit_baseline_reward(
 
 def audit_rewards(
     params: Params,
-    task_name: str,
+    rt: ResolvedTask,
     seed: int,
     baseline_dir: Path,
     r_human: RewardFn,
@@ -122,8 +122,7 @@ def audit_rewards(
     sampled actions (which ends in crashes and falls more often); with ``human_model`` (R^_H's
     ensemble) also its agreement with the error-free oracle on ``audit.pairs`` segment pairs of
     those episodes, drawn as the queries are."""
-    task = get_task(task_name)
-    cfg = params.task_config(task_name)
+    task, cfg = rt.task, rt.cfg
     a = params.audit
     start = a.seed + 1000 * seed
     episodes = {
@@ -133,7 +132,7 @@ def audit_rewards(
             task, cfg, baseline_dir, a.episodes, start, deterministic=False
         ),
     }
-    limit = horizon(task, cfg)
+    limit = rt.horizon
     human = audit_reward(
         task,
         r_human,
@@ -156,7 +155,7 @@ def audit_rewards(
 
         human |= preference_agreement(
             lambda seg: distinct_step_returns(human_model, seg),
-            heuristic_for(task, params),
+            heuristic_for(rt),
             held_out,
             cfg.segment_length,
             a.pairs,

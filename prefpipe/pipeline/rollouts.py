@@ -10,8 +10,9 @@ import numpy as np
 from prefpipe.audit import ending
 from prefpipe.config import Params, TaskConfig
 from prefpipe.data import Episode, Rollouts
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.policy_io import load_policy
-from prefpipe.tasks import Task, get_task
+from prefpipe.tasks import Task
 from prefpipe.training import make_venv, set_single_thread
 
 
@@ -134,8 +135,8 @@ def sample_rollouts(
     params: Params, task_name: str, policy_dir: Path, out_path: Path
 ) -> dict[str, Any]:
     """Step 2: a dataset of pi_beta's episodes with the features oracle and metric need."""
-    task = get_task(task_name)
-    cfg = params.task_config(task_name)
+    rt = resolve_task(params, task_name)
+    task, cfg = rt.task, rt.cfg
     r = params.rollouts
     eps: list[Episode] = []
     endings: dict[str, dict[str, float]] = {}

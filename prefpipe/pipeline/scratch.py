@@ -9,10 +9,10 @@ from typing import Any
 from prefpipe.config import Params
 from prefpipe.io import atomic_path, write_tsv
 from prefpipe.pipeline.curves import curve_rows, tail_stats
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.online import train_from_scratch
 from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.policy_io import save_policy
-from prefpipe.tasks import get_task
 
 REWARD_HUMAN_FILE = "reward_human.pt"
 """In a scratch folder: R^_H as PPO last trained on it."""
@@ -47,13 +47,13 @@ def train_scratch(
     ``reward_fits.tsv`` into ``out_dir``, one curve row per training episode into
     ``curve_path``.
     """
-    task = get_task(task_name)
+    rt = resolve_task(params, task_name)
     run = train_from_scratch(
         params,
-        task_name,
+        rt,
         scratch_seed(seed),
         params.scratch,
-        lambda first: oracle_for(task, params, baseline=False, rollouts=first),
+        lambda first: oracle_for(rt, params, baseline=False, rollouts=first),
         progress=progress,
     )
     learner = run.learner

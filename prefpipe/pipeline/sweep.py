@@ -16,12 +16,11 @@ from prefpipe.data import Rollouts
 from prefpipe.io import atomic_path, write_tsv
 from prefpipe.pairs import query_segments
 from prefpipe.pipeline.curves import curve_rows, tail_stats
-from prefpipe.pipeline.items import SweepItem, label_source
+from prefpipe.pipeline.items import ResolvedTask, SweepItem, label_source, resolve_task
 from prefpipe.pipeline.models import learned_reward_fn, load_reward
 from prefpipe.pipeline.oracles import oracle_for
 from prefpipe.pipeline.queries import load_labelled
 from prefpipe.policy_io import load_policy, save_policy
-from prefpipe.tasks import get_task
 from prefpipe.training import (
     PreferenceLearner,
     make_venv,
@@ -42,16 +41,15 @@ REWARD_HUMAN_FILE = "reward_human.pt"
 """In a sweep folder: this item's own copy of R^_H, refitted online."""
 
 
-def baseline_term(params: Params, task_name: str, reward_beta: Path) -> RewardFn:
+def baseline_term(params: Params, rt: ResolvedTask, reward_beta: Path) -> RewardFn:
     """The reward pi_beta was trained on: R_beta itself with ``task.<name>.baseline_reward: env``
     (the env reward; R^_beta, fitted on the side, is then only audited), R^_beta with
     ``estimated`` (the paper's setting for LunarLander and Hopper). A sweep on R^_beta after pi_beta
     trained on R_beta moved even Omega = (1, 0) away from pi_beta: at LunarLander seeds 5-9 its
     metric differed from pi_beta's by -27..+16 points (reports/lunar-fresh at bf0c61e)."""
-    if params.task_config(task_name).baseline_reward == "env":
+    if rt.cfg.baseline_reward == "env":
         return EnvReward()
-    bf16 = params.reward_model.bfloat16
-    return learned_reward_fn(params, task_name, reward_beta, bf16)
+    return learned_reward_fn(rt, reward_beta, params.reward_model.bfloat16)
 
 
 def standardized(fn: RewardFn, rollouts: Rollouts) -> Standardized:
@@ -117,19 +115,19 @@ def train_sweep_policy(
     if omega is None:
         raise ParamsError(f"sweep {item.name}: needs an Omega (--omega-human)")
     set_single_thread()
-    task = get_task(item.task)
-    cfg = params.task_config(item.task)
+    rt = resolve_task(params, item.task)
+    cfg = rt.cfg
     rng = np.random.default_rng([item.seed, round(omega.human * 1e6)])
     sw = params.sweep
     rollouts, joined = load_labelled(rollouts_path, queries_path, labels_path)
-    r_human = load_reward(reward_human, params, item.task)
+    r_human = load_reward(reward_human, rt)
     bf16 = params.reward_model.bfloat16
-    beta_fn = baseline_term(params, item.task, reward_beta)
+    beta_fn = baseline_term(params, rt, reward_beta)
     human_fn: RewardFn = LearnedReward(r_human, bfloat16=bf16)
     if sw.standardize:  # each on its own data (pi_beta's rollouts), before Omega weighs them
         beta_fn = standardized(beta_fn, rollouts)
         human_fn = standardized(human_fn, rollouts)
-    venv, rec = make_venv(task, cfg, oracle_weight=cfg.preference_weight)
+    venv, rec = make_venv(rt.task, cfg, oracle_weight=cfg.preference_weight)
     model = load_policy(baseline_dir, venv)
     model.reward_fn = Scalarized(omega.beta, omega.human, beta_fn, human_fn)
     model.recorder = rec
@@ -139,14 +137,10 @@ def train_sweep_policy(
     warmup_critic(model, sw.critic_warmup_steps)  # at the constant rate
     learner = None
     online = sw.online
-    if (
-        label_source(params, item.task, item.seed) == "oracle"
-        and online.enabled
-        and omega.human > 0
-    ):
+    if label_source(params, rt, item.seed) == "oracle" and online.enabled and omega.human > 0:
         learner = PreferenceLearner(
             r_human,  # refitted in place: human_fn follows it (with the first fit's scale)
-            oracle_for(task, params, baseline=False, rollouts=rollouts),
+            oracle_for(rt, params, baseline=False, rollouts=rollouts),
             params.reward_model,
             cfg.segment_length,
             end_fraction=params.queries.end_fraction,

@@ -10,6 +10,7 @@ import pandas as pd
 import yaml
 
 from prefpipe.config import load_params
+from prefpipe.pipeline.items import resolve_task
 from prefpipe.pipeline.models import load_reward
 from prefpipe.pipeline.scratch import REWARD_HUMAN_FILE, scratch_seed
 from prefpipe.reward_model import RewardEnsemble
@@ -59,7 +60,7 @@ def test_scratch_trains_on_the_teachers_reward_from_a_random_policy(workdir: Pat
 
     out = d / "scratch"
     assert (out / "policy.json").is_file()
-    model = load_reward(out / REWARD_HUMAN_FILE, load_params(p), "lunar")
+    model = load_reward(out / REWARD_HUMAN_FILE, resolve_task(load_params(p), "lunar"))
     assert isinstance(model, RewardEnsemble)
     fits = pd.read_csv(out / "reward_fits.tsv", sep="\t")
     # The fit on the initial queries, then one refit per batch of online queries.
