@@ -156,12 +156,6 @@ class Params(Section):
         """The sweep's Omegas as (Omega_beta, Omega_H) pairs, in params order."""
         return tuple(Omega.from_human(h) for h in self.omegas)
 
-    def sweep_online(self, name: str) -> OnlineConfig:
-        """The online query schedule of task ``name``'s sweep: ``sweep.online``, one for all
-        tasks (an unknown task is an error, as in :meth:`task_config`)."""
-        self.task_config(name)
-        return self.sweep.online
-
     def task_config(self, name: str) -> TaskConfig:
         """Settings of one task, with a clear error for a task missing from params."""
         if name not in self.task:

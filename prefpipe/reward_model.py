@@ -131,13 +131,6 @@ class RewardEnsemble(nn.Module):
             torch.mean(h.squeeze(-1), dim=0, out=out[i : i + m])
         return out.numpy()
 
-    @torch.inference_mode()
-    def predict_members(self, x: np.ndarray, chunk: int = 1024) -> np.ndarray:
-        """Per-member rewards ``[E, B]``, numpy, no autograd."""
-        xt = torch.as_tensor(x, dtype=torch.float32)
-        parts = [self.members(xt[i : i + chunk]) for i in range(0, len(xt), chunk)]
-        return torch.cat(parts, dim=1).numpy()
-
     # --- files -----------------------------------------------------------------------------
 
     def save(self, path: Path, meta: dict[str, Any] | None = None) -> None:

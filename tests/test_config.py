@@ -288,13 +288,6 @@ def test_the_removed_knobs_are_unknown_keys(smoke_dict: dict) -> None:
         _bad(d, rf"params.yaml: {re.escape(_dotted((*path, key)))}: unknown key; expected one of ")
 
 
-def test_every_task_sweeps_on_sweep_online(smoke_dict: dict) -> None:
-    p = params_from_dict(smoke_dict)
-    assert [p.sweep_online(t) for t in p.tasks] == [p.sweep.online] * len(p.tasks)
-    with pytest.raises(ParamsError, match=r"task.cartpole: no settings"):
-        p.sweep_online("cartpole")
-
-
 def test_mistake_range_and_the_old_error_rate_is_gone(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["label"]["teachers"]["oracle"]["mistake"] = 1.5

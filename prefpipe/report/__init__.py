@@ -153,7 +153,7 @@ def _queries(
     """The queries-to-level table and its two figures; None without an Omega_H = 1 policy."""
     if 1.0 not in inp.sweep_curves:
         return None
-    selection = params.sweep_online(inp.task).selection
+    selection = params.sweep.online.selection
     variants = {f"bootstrapped, {selection}": inp.sweep_curves[1.0]}
     for name, pattern in spec.variants.items():  # other runs' Omega_H = 1 sweeps
         items = [omega_item(inp.task, 1.0, s) for s in inp.seeds]
