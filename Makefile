@@ -10,7 +10,7 @@ JOBS ?= 2
 # The one torch pin lives in pyproject.toml; it is installed first, alone, from the CPU build.
 TORCH := $(shell sed -n 's/^ *"\(torch==[0-9.]*\)".*/\1/p' pyproject.toml)
 
-.PHONY: venv repro test lint bench clean-venv system-deps
+.PHONY: venv repro test test-cluster lint bench clean-venv system-deps
 
 venv: $(VENV)/.installed
 
@@ -59,6 +59,19 @@ test: venv system-deps
 	ruff format --check .
 	mypy
 	pytest -n $(PYTEST_WORKERS) --dist loadfile
+
+# The cluster tests (tests/cluster, which make test leaves out; 10-20 min on two cores): a real
+# single-host Slurm cluster (.ci/slurm.sh: munge, MariaDB + slurmdbd, slurmctld, two slurmd) and
+# a two-node Ray cluster that the tests start. Stops the Slurm cluster whatever the tests do.
+CLUSTER_PACKAGES := slurm-wlm slurmdbd mariadb-server munge
+SLURM_DIR ?= /tmp/prefpipe-slurm
+test-cluster: venv
+	@$(MAKE) --no-print-directory system-deps APT_PACKAGES="$(CLUSTER_PACKAGES) $(RENDER_PACKAGES)"
+	pip install --quiet -e ".[dev,ray,slurm]"
+	SLURM_DIR=$(SLURM_DIR) .ci/slurm.sh up
+	SLURM_CONF=$(SLURM_DIR)/slurm.conf PREFPIPE_CLUSTER_TESTS=required \
+	  pytest tests/cluster -m cluster -s --basetemp=$(CURDIR)/.prefpipe/cluster-tests; \
+	  rc=$$?; SLURM_DIR=$(SLURM_DIR) .ci/slurm.sh down; exit $$rc
 
 lint: venv
 	ruff check . && ruff format --check . && mypy

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -56,6 +57,13 @@ def main(
         str | None,
         typer.Option(help="--no-shared-fs: where workers make their clones (default: their tmp)"),
     ] = None,
+    slurm: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="--engine slurm: a submitit executor parameter NAME=VALUE, e.g. "
+            "slurm_partition=cpu, timeout_min=120, mem_gb=4, slurm_array_parallelism=64"
+        ),
+    ] = None,
 ) -> None:
     """dvc repro, with the matrix and foreach stage items run in parallel on ENGINE."""
     if engine not in ("local", "ray", "slurm"):
@@ -65,6 +73,11 @@ def main(
             fg=typer.colors.RED,
         )
         raise typer.Exit(2)
+    try:
+        slurm_params = dict(_name_value(s) for s in slurm or ())
+    except ValueError as err:
+        typer.secho(f"Error: --slurm {err}", err=True, fg=typer.colors.RED)
+        raise typer.Exit(2) from None
     try:
         out = parallel_repro(
             Path.cwd(),
@@ -78,6 +91,7 @@ def main(
             git_url=git_url,
             workdir=workdir,
             worker=WORKER,
+            slurm=slurm_params,
         )
     except (EngineMissing, IsolatedModeError) as err:
         typer.secho(f"Error: {err}", err=True, fg=typer.colors.RED)
@@ -108,6 +122,18 @@ def main(
                 f"--- {item} failed; last lines of its log:\n{tail}", err=True, fg=typer.colors.RED
             )
         raise typer.Exit(1)
+
+
+def _name_value(text: str) -> tuple[str, Any]:
+    """``NAME=VALUE``, VALUE read as JSON where it is JSON (``timeout_min=120``,
+    ``slurm_setup=["source venv/bin/activate"]``), else as a string."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise ValueError(f"{text!r}: must be NAME=VALUE, e.g. slurm_partition=cpu")
+    try:
+        return name, json.loads(value)
+    except ValueError:
+        return name, value
 
 
 @app.command("repro-item", hidden=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 from prefpipe.repro.engines import Engine, make_runner
 from prefpipe.repro.isolated import (
@@ -32,6 +33,7 @@ def parallel_repro(
     git_url: str | None = None,
     workdir: str | None = None,
     worker: Worker | None = None,
+    slurm: dict[str, Any] | None = None,
 ) -> Outcome:
     """The whole ``prefpipe repro``: matrix and foreach items and what they need on the engine,
     then the rest (the report) with plain ``dvc repro``.
@@ -40,7 +42,8 @@ def parallel_repro(
     stages do not).
     With ``isolated``, workers share no filesystem with this one (see the package docstring);
     ``git_url`` (default: the ``origin`` remote) is what they clone, ``workdir`` where, and
-    ``worker`` how each is started.
+    ``worker`` how each is started. ``slurm``: submitit's executor parameters
+    (``slurm_partition``, ``timeout_min``, ...).
 
     Raises:
         ValueError: ``isolated`` without a ``worker``.
@@ -53,7 +56,7 @@ def parallel_repro(
     if isolated and worker is None:
         raise ValueError("isolated=True needs worker: the command that runs one item")
     jobs = jobs or os.cpu_count() or 1
-    runner = make_runner(engine, address)  # fail on a missing engine before any work
+    runner = make_runner(engine, address, slurm)  # fail on a missing engine before any work
     targets = tuple(targets)
     iso = None
     if worker is not None and isolated:  # upstream on the driver, pushed for the workers

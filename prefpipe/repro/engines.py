@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
+import socket
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -12,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
-from prefpipe.repro.proc import interrupt, resolve, worker_env
+from prefpipe.repro.proc import group_dies_with_me, interrupt, resolve, worker_env
 
 Engine = Literal["local", "ray", "slurm"]
 
@@ -31,8 +34,11 @@ class Runner(Protocol):
     def cancel(self) -> None: ...
 
 
-def make_runner(engine: Engine, address: str | None = None) -> Runner:
-    """The runner for ``engine`` (``address``: a Ray cluster's).
+def make_runner(
+    engine: Engine, address: str | None = None, slurm: dict[str, Any] | None = None
+) -> Runner:
+    """The runner for ``engine`` (``address``: a Ray cluster's; ``slurm``: submitit's
+    executor parameters, see :class:`SlurmRunner`).
 
     Raises:
         EngineMissing: the engine's optional dependency is not installed.
@@ -43,7 +49,7 @@ def make_runner(engine: Engine, address: str | None = None) -> Runner:
     if engine == "ray":
         return RayRunner(address)
     if engine == "slurm":
-        return SlurmRunner()
+        return SlurmRunner(parameters=slurm)
     raise ValueError(f"--engine {engine!r}: must be local, ray or slurm")
 
 
@@ -82,25 +88,58 @@ class LocalRunner:
         interrupt(procs)
 
 
-def run_captured(cmd: list[str], cwd: str | None) -> tuple[int, bytes]:
+def run_captured(cmd: list[str], cwd: str | None, live: str | None = None) -> tuple[int, bytes]:
     """Runs ``cmd`` where this function runs (a Ray or Slurm worker), with that worker's Python
     and environment; returns the exit code and the output, which the driver writes to the log
-    (the driver's log folder need not exist on the worker)."""
+    (the driver's log folder need not exist on the worker). The output's first line says where
+    it ran (:func:`where`).
+
+    Args:
+        live: a file (on a folder the driver reads) that holds the output while it runs, so that
+            an item whose job is lost still has its log; default: a temporary file.
+
+    The item's processes end with this one (:func:`~prefpipe.repro.proc.group_dies_with_me`).
+    """
+    header = f"prefpipe: ran on {where()}\n".encode()
     if cwd is not None and not os.path.isdir(cwd):
         msg = f"prefpipe: {cwd} does not exist on this worker; use --no-shared-fs\n"
-        return 2, msg.encode()
-    with tempfile.TemporaryFile() as f:
+        return 2, header + msg.encode()
+    if live is not None:
+        os.makedirs(os.path.dirname(live), exist_ok=True)
+    with open(live, "w+b") if live else tempfile.TemporaryFile() as f:
+        f.write(header)
+        f.flush()
         p = subprocess.Popen(
             resolve(cmd), cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env=worker_env(),
             start_new_session=True,
         )  # fmt: skip
-        try:
-            rc = p.wait()
-        except BaseException:  # cancelled: stop dvc and the stage it runs, not just dvc
-            interrupt([p])
-            raise
+        with group_dies_with_me(p.pid):
+            try:
+                rc = p.wait()
+            except BaseException:  # cancelled: stop dvc and the stage it runs, not just dvc
+                interrupt([p])
+                raise
+        if rc != 0:  # a signal leaves no message of its own
+            why = f"killed by {signal.Signals(-rc).name}" if rc < 0 else f"exit status {rc}"
+            f.write(f"\nprefpipe: the item's command ended: {why}\n".encode())
         f.seek(0)
         return rc, f.read()
+
+
+def where() -> str:
+    """This worker, as the item's log names it: the Slurm job and node, or the Ray node (an id:
+    a cluster's nodes may share a host), and the host."""
+    host = socket.gethostname()
+    env = os.environ
+    if "SLURM_JOB_ID" in env:
+        job = env["SLURM_JOB_ID"]
+        if "SLURM_ARRAY_JOB_ID" in env:
+            job = f"{env['SLURM_ARRAY_JOB_ID']}_{env.get('SLURM_ARRAY_TASK_ID', '')}"
+        return f"Slurm job {job}, node {env.get('SLURMD_NODENAME', '?')} ({host})"
+    ray = sys.modules.get("ray")
+    if ray is not None and ray.is_initialized():
+        return f"Ray node {ray.get_runtime_context().get_node_id()} ({host})"
+    return host
 
 
 def _write_log(log: Path, out: bytes) -> None:
@@ -109,8 +148,10 @@ def _write_log(log: Path, out: bytes) -> None:
 
 
 class RayRunner:
-    """One Ray task (1 CPU, retried once on a lost worker) per item; ``ray.init()`` starts a
-    local instance, ``address`` or ``RAY_ADDRESS`` joins a cluster."""
+    """One Ray task (1 CPU) per item; ``ray.init()`` starts a local instance, ``address`` or
+    ``RAY_ADDRESS`` joins a cluster. A task whose worker or node is lost runs once more,
+    elsewhere; the lost attempt's processes end with its worker (:func:`run_captured`), and its
+    outputs were not committed: DVC commits an item's outputs once its command exits 0."""
 
     def __init__(self, address: str | None = None):
         try:
@@ -149,10 +190,16 @@ class SlurmRunner:
     ``cluster="local"``). Items that become ready together (all sweep items once their tasks'
     reward models exist) go in as one job array; an item's evaluation, ready later, in a later
     array. submitit's own folder must be shared with the nodes, as on any Slurm site; the repo
-    need not be (``isolated``).
+    need not be (``isolated``). An item's output is in ``folder``/live while it runs.
+
+    A job that ends without a result (``scancel``, time limit, out of memory) is not run again:
+    its item fails with its output so far and the job's state. (A job whose node fails is
+    requeued by Slurm itself, where ``JobRequeue`` is on, its default.)
 
     Args:
         batch_seconds: how long a submission waits for others to join its array.
+        parameters: submitit's executor parameters, over one CPU and 24 h per job
+            (``slurm_partition``, ``timeout_min``, ``mem_gb``, ``slurm_array_parallelism``, ...).
     """
 
     def __init__(
@@ -160,6 +207,7 @@ class SlurmRunner:
         folder: Path = Path(".prefpipe") / "submitit",
         cluster: str | None = None,
         batch_seconds: float = 1.0,
+        parameters: dict[str, Any] | None = None,
     ):
         try:
             import submitit
@@ -167,19 +215,23 @@ class SlurmRunner:
             raise EngineMissing(
                 "engine 'slurm' needs submitit: pip install 'prefpipe[slurm]' (or submitit)"
             ) from None
-        self.executor = submitit.AutoExecutor(folder=folder, cluster=cluster)
-        self.executor.update_parameters(cpus_per_task=1, timeout_min=24 * 60)
+        self.folder = Path(folder).resolve()  # the nodes' working directory may be another
+        self.executor = submitit.AutoExecutor(folder=self.folder, cluster=cluster)
+        self.executor.update_parameters(
+            **{"cpus_per_task": 1, "timeout_min": 24 * 60, **(parameters or {})}
+        )
         self.batch_seconds = batch_seconds
         self._jobs: list[Any] = []
-        self._queue: list[tuple[list[str], str | None, Future[Any]]] = []
+        self._queue: list[tuple[list[str], str | None, str, Future[Any]]] = []
         self._lock = threading.Lock()
         self.arrays: list[int] = []
         """Size of every array submitted (for tests and logs)."""
 
     def run(self, item: str, cmd: list[str], cwd: Path | None, log: Path) -> int:
         fut: Future[Any] = Future()
+        live = str(self.folder / "live" / log.name)
         with self._lock:
-            self._queue.append((cmd, str(cwd) if cwd else None, fut))
+            self._queue.append((cmd, str(cwd) if cwd else None, live, fut))
             first = len(self._queue) == 1
         if first:  # this caller submits the array once the others had time to join
             time.sleep(self.batch_seconds)
@@ -187,7 +239,7 @@ class SlurmRunner:
                 batch, self._queue = self._queue, []
             try:
                 with self.executor.batch():
-                    jobs = [self.executor.submit(run_captured, c, w) for c, w, _ in batch]
+                    jobs = [self.executor.submit(run_captured, *c) for *c, _ in batch]
             except Exception as err:
                 for *_, f in batch:
                     f.set_exception(err)
@@ -196,7 +248,13 @@ class SlurmRunner:
                 self.arrays.append(len(jobs))
                 for job, (*_, f) in zip(jobs, batch, strict=True):
                     f.set_result(job)
-        rc, out = fut.result().result()
+        job = fut.result()
+        _write_log(log, f"prefpipe: Slurm job {job.job_id} (submitted)\n".encode())
+        try:
+            rc, out = job.result()
+        except Exception:  # no result: cancelled, killed, timed out
+            _write_log(log, _lost_job_log(job, Path(live)))
+            raise
         _write_log(log, out)
         return int(rc)
 
@@ -206,3 +264,21 @@ class SlurmRunner:
                 job.cancel()
             except Exception:
                 pass
+
+
+def _lost_job_log(job: Any, live: Path) -> bytes:
+    """What the driver knows of a job that ended without a result: its state (sacct), the
+    item's output so far, the tail of the job's own error stream (submitit's)."""
+    try:
+        state = job.get_info(mode="force").get("State", "UNKNOWN")
+    except Exception:
+        state = "UNKNOWN"
+    out = live.read_bytes() if live.exists() else b"(no output)\n"
+    err = (job.stderr() or "").splitlines()[-10:]
+    return (
+        out
+        + f"\nprefpipe: Slurm job {job.job_id} ended {state} without a result; "
+        "its stderr ends:\n".encode()
+        + "\n".join(err).encode()
+        + b"\n"
+    )

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 PYTHON = "{python}"
@@ -82,3 +83,52 @@ def _signal_group(p: subprocess.Popen[bytes], sig: int) -> None:
         os.killpg(p.pid, sig)
     except (ProcessLookupError, PermissionError):
         pass
+
+
+_GUARD = """\
+import os, signal, sys, time
+pgid, grace = int(sys.argv[1]), float(sys.argv[2])
+sys.stdin.buffer.read()  # EOF: the process that started this one closed its end, or died
+def alive():
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+if alive():
+    os.killpg(pgid, signal.SIGINT)
+    deadline = time.monotonic() + grace
+    while alive() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if alive():
+        os.killpg(pgid, signal.SIGKILL)
+"""
+
+
+@contextlib.contextmanager
+def group_dies_with_me(pgid: int, grace: float = GRACE_SECONDS) -> Iterator[None]:
+    """While the block runs, a watchdog process stops the process group ``pgid`` (SIGINT, then
+    SIGKILL after ``grace`` seconds) as soon as this process ends, however it ends: a Ray worker
+    killed with its node leaves no item running on, writing into the workspace beside its
+    retry. On leaving the block normally the watchdog stops what is left of the group (nothing,
+    once its leader was waited for) and exits.
+
+    A pipe carries no data: the watchdog waits for end-of-file, which the kernel delivers when
+    the write end's only holder (this process) closes it or exits."""
+    read_end, write_end = os.pipe()  # not inherited by other children (PEP 446)
+    guard = subprocess.Popen(
+        [sys.executable, "-c", _GUARD, str(pgid), str(grace)],
+        stdin=read_end,
+        start_new_session=True,  # outlives this process's group
+    )
+    os.close(read_end)
+    try:
+        yield
+    finally:
+        os.close(write_end)
+        try:
+            guard.wait(timeout=grace + 10)
+        except subprocess.TimeoutExpired:
+            guard.kill()

@@ -1,5 +1,8 @@
 from __future__ import annotations
 
+import os
+import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -9,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from prefpipe.repro.engines import EngineMissing, LocalRunner, SlurmRunner, make_runner
-from prefpipe.repro.proc import PYTHON, interrupt
+from prefpipe.repro.proc import GRACE_SECONDS, PYTHON, interrupt
 from prefpipe.repro.schedule import LOG_DIR, run_items
 
 
@@ -38,7 +41,11 @@ def test_slurm_engine_runs_items_through_submitit(tmp_path: Path) -> None:
     code = "import os, sys; print(sys.executable, os.environ['OMP_NUM_THREADS']); sys.exit(3)"
     log = tmp_path / "logs" / "x.log"
     assert runner.run("x", [PYTHON, "-c", code], None, log) == 3
-    assert log.read_text().split() == [sys.executable, "1"]
+    header, rest = log.read_text().split("\n", 1)
+    assert header == f"prefpipe: ran on {socket.gethostname()}"  # no Slurm job: no job id
+    lines = rest.splitlines()
+    assert lines[0].split() == [sys.executable, "1"]
+    assert lines[-1] == "prefpipe: the item's command ended: exit status 3"
     # Items ready at the same time go in as one job array; their dependents in a later one.
     items = {"sweep@a": (), "sweep@b": (), "sweep@c": (), "evaluate@a": ("sweep@a",)}
     out = run_items(
@@ -52,7 +59,7 @@ def test_slurm_engine_runs_items_through_submitit(tmp_path: Path) -> None:
     )
     assert sorted(out.done) == sorted(items) and not out.failed
     assert runner.arrays == [1, 3, 1]
-    assert (tmp_path / LOG_DIR / "evaluate@a.log").read_text().strip() == "evaluate@a"
+    assert (tmp_path / LOG_DIR / "evaluate@a.log").read_text().splitlines()[1:] == ["evaluate@a"]
 
 
 def _started(code: str) -> subprocess.Popen[bytes]:
@@ -101,3 +108,99 @@ def test_local_runner_cancel_stops_the_running_item_and_starts_no_more(tmp_path:
     thread.join(timeout=10)
     assert rcs and rcs[0] != 0 and time.monotonic() - t0 < 10
     assert runner.run("b", cmd, tmp_path, tmp_path / "b.log") == 130
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:  # a zombie is not running
+        return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def test_an_items_processes_end_when_its_worker_is_killed(tmp_path: Path) -> None:
+    """A Ray worker killed with its node (SIGKILL: no handler runs) must not leave its item
+    running, in a session of its own, beside the item's retry: run_captured's watchdog stops
+    the item's whole group, grandchildren included."""
+    pids = tmp_path / "pids"
+    item = (
+        "import os, subprocess, sys, time\n"
+        "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'])\n"
+        f"open({str(pids)!r}, 'w').write(f'{{os.getpid()}} {{c.pid}}')\n"
+        "time.sleep(120)\n"
+    )
+    worker = (
+        "import sys\n"
+        "from prefpipe.repro.engines import run_captured\n"
+        f"run_captured([sys.executable, '-c', {item!r}], None)\n"
+    )
+    w = subprocess.Popen([sys.executable, "-c", worker])
+    deadline = time.monotonic() + 60
+    while not (pids.exists() and len(pids.read_text().split()) == 2):
+        assert time.monotonic() < deadline and w.poll() is None, "the item did not start"
+        time.sleep(0.1)
+    leader, child = map(int, pids.read_text().split())
+    assert _alive(leader) and _alive(child)
+    w.send_signal(signal.SIGKILL)
+    w.wait()
+    # SIGINT, or SIGKILL after the grace period where SIGINT is ignored (a background job).
+    deadline = time.monotonic() + GRACE_SECONDS + 15
+    while _alive(leader) or _alive(child):
+        assert time.monotonic() < deadline, "the item outlived its worker"
+        time.sleep(0.1)
+
+
+def test_a_slurm_job_lost_mid_item_fails_the_item_with_its_output_so_far(
+    tmp_path: Path,
+) -> None:
+    """A job cancelled while its item runs (scancel, a node lost): the item fails, its log
+    holds what the item printed and how the job ended; nothing is retried."""
+    pytest.importorskip("submitit")
+    runner = SlurmRunner(folder=tmp_path / "submitit", cluster="local", batch_seconds=0.1)
+    code = "import time; print('halfway', flush=True); time.sleep(120)"
+    live = tmp_path / "submitit" / "live" / "sweep@a.log"  # the item's output while it runs
+    threading.Thread(target=lambda: _cancel_once(runner, live), daemon=True).start()
+    items = {"sweep@a": (), "evaluate@a": ("sweep@a",), "sweep@b": ()}
+    out = run_items(
+        items,
+        runner,
+        jobs=2,
+        cwd=tmp_path,
+        say=lambda m: None,
+        cmd_for=lambda i: [PYTHON, "-c", code if i == "sweep@a" else "print('ok')"],
+        shared_fs=False,
+    )
+    assert list(out.failed) == ["sweep@a"] and out.skipped == ["evaluate@a"]
+    assert out.done == ["sweep@b"]
+    text = (tmp_path / LOG_DIR / "sweep@a.log").read_text()
+    assert text.startswith("prefpipe: ran on") and "halfway" in text, text
+    assert "without a result" in text and "the engine lost this item" in text, text
+    assert "the engine lost this item" in out.failed["sweep@a"]
+
+
+def _cancel_once(runner: SlurmRunner, live: Path) -> None:
+    deadline = time.monotonic() + 60
+    while not (live.exists() and "halfway" in live.read_text()):
+        if time.monotonic() > deadline:
+            return
+        time.sleep(0.1)
+    for job in runner._jobs:  # the job whose item writes ``live``: run_captured(cmd, cwd, live)
+        if job.submission().args[2] == str(live):
+            job.cancel()
+
+
+def test_slurm_options_reach_submitit_as_json_values(tmp_path: Path) -> None:
+    """`prefpipe repro --slurm NAME=VALUE`: numbers and lists as JSON, the rest as strings,
+    over the defaults (one CPU, 24 h)."""
+    pytest.importorskip("submitit")
+    from prefpipe_stages.repro import _name_value
+
+    assert _name_value("timeout_min=120") == ("timeout_min", 120)
+    assert _name_value("slurm_partition=cpu") == ("slurm_partition", "cpu")
+    setup = 'slurm_setup=["source venv/bin/activate"]'
+    assert _name_value(setup) == ("slurm_setup", ["source venv/bin/activate"])
+    with pytest.raises(ValueError, match="NAME=VALUE"):
+        _name_value("cpu")
+    runner = SlurmRunner(folder=tmp_path, cluster="local", parameters={"timeout_min": 5})
+    assert runner.executor._executor.parameters == {"cpus_per_task": 1, "timeout_min": 5}
