@@ -64,7 +64,7 @@ test: venv system-deps
 # single-host Slurm cluster (.ci/slurm.sh: munge, MariaDB + slurmdbd, slurmctld, two slurmd) and
 # a two-node Ray cluster that the tests start. Stops the Slurm cluster whatever the tests do.
 CLUSTER_PACKAGES := slurm-wlm slurmdbd mariadb-server munge
-SLURM_DIR ?= /tmp/prefpipe-slurm
+SLURM_DIR ?= $(or $(TMPDIR),/tmp)/prefpipe-slurm
 test-cluster: venv
 	@$(MAKE) --no-print-directory system-deps APT_PACKAGES="$(CLUSTER_PACKAGES) $(RENDER_PACKAGES)"
 	pip install --quiet -e ".[dev,ray,slurm]"

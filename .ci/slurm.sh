@@ -12,7 +12,7 @@
 # through /proc (proctrack/linuxproc) and tasks are not bound (task/none). The database is a
 # private MariaDB instance on a socket and port of its own.
 set -euo pipefail
-SLURM_DIR=${SLURM_DIR:-/tmp/prefpipe-slurm}
+SLURM_DIR=${SLURM_DIR:-${TMPDIR:-/tmp}/prefpipe-slurm}
 CONF=$SLURM_DIR/slurm.conf
 NODES=(n1 n2)
 export SLURM_CONF=$CONF

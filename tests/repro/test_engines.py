@@ -158,7 +158,8 @@ def test_a_slurm_job_lost_mid_item_fails_the_item_with_its_output_so_far(
     holds what the item printed and how the job ended; nothing is retried."""
     pytest.importorskip("submitit")
     runner = SlurmRunner(folder=tmp_path / "submitit", cluster="local", batch_seconds=0.1)
-    code = "import time; print('halfway', flush=True); time.sleep(120)"
+    # sleeps past the canceller's deadline, so a job never cancelled cannot pass as one that was
+    code = "import time; print('halfway', flush=True); time.sleep(900)"
     live = tmp_path / "submitit" / "live" / "sweep@a.log"  # the item's output while it runs
     threading.Thread(target=lambda: _cancel_once(runner, live), daemon=True).start()
     items = {"sweep@a": (), "evaluate@a": ("sweep@a",), "sweep@b": ()}
@@ -180,7 +181,7 @@ def test_a_slurm_job_lost_mid_item_fails_the_item_with_its_output_so_far(
 
 
 def _cancel_once(runner: SlurmRunner, live: Path) -> None:
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 600  # a loaded 2-core machine starts the job late
     while not (live.exists() and "halfway" in live.read_text()):
         if time.monotonic() > deadline:
             return
