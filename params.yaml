@@ -81,6 +81,7 @@ baseline:
     max_queries: 1000        # cap on all labelled queries, the initial ones included
     selection: uniform       # uniform | disagreement | entropy: which candidate pairs get labelled
     candidates: 1            # random pairs drawn per pair labelled (1 with uniform, else >= 2)
+  tail_fraction: 0.0         # share of queries: an ended episode's tail window against a live one
 # The paper's Q3: preference RL from a random policy on R_H alone (Christiano et al. 2017): PPO
 # on R^_H, learned online from the teacher label.teacher, for task.<name>.baseline_steps (pi_beta's
 # budget); no pi_beta, no R^_beta.
@@ -94,6 +95,7 @@ scratch:
     max_queries: 1400        # cap on all labelled queries, the initial ones included
     selection: uniform       # uniform | disagreement | entropy
     candidates: 1            # pairs drawn per pair labelled
+  tail_fraction: 0.0         # as baseline.tail_fraction
 reward_model:                # R^_beta and R^_H: ensembles of tanh MLPs on (obs, action, absorbing)
   hidden: [256, 256, 256]    # hidden layer sizes of each member
   ensemble_size: 3           # members; the reward is their mean

@@ -131,6 +131,12 @@ class BaselineConfig(Section):
     initial_queries: Annotated[int, GE1]
     """Queries labelled on the random initial policy's rollouts before the first PPO update."""
     online: OnlineConfig
+    tail_fraction: Annotated[Float, UNIT_CO]
+    """Share of this run's queries that pit a terminated episode's tail window against a live
+    window at the same step (:mod:`prefpipe.pairs`). 0 in params.yaml: with per-step absorbing
+    rewards it taught LunarLander's R^_beta that a wreck beats flying (research: estimated-tail);
+    with ``reward_model.ending: transition`` a tail window earns 0 and 0.2 set the live
+    reward's level against it (research: ending-transition-tail, ending-tail-gamma)."""
 
     @model_validator(mode="after")
     def _queries_fit_the_cap(self) -> Self:

@@ -202,7 +202,7 @@ def test_unknown_key_is_refused_with_the_allowed_ones(path: tuple, allowed: str)
 def test_the_old_global_keys_are_gone(smoke_dict: dict) -> None:
     d = copy.deepcopy(smoke_dict)
     d["baseline"]["reward"] = "env"
-    want = r"baseline.reward: unknown key; expected one of initial_queries, online$"
+    want = r"baseline.reward: unknown key; expected one of initial_queries, online, tail_fraction$"
     _bad(d, want)
     d = copy.deepcopy(smoke_dict)
     d["label"]["source"] = "oracle"
@@ -279,8 +279,6 @@ def test_the_removed_knobs_are_unknown_keys(smoke_dict: dict) -> None:
         (("sweep",), "pessimism", 0.0),
         (("sweep", "online"), "deterministic_share", 0.0),
         (("baseline", "online"), "deterministic_share", 0.0),
-        (("baseline",), "tail_fraction", 0.0),
-        (("scratch",), "tail_fraction", 0.0),
     ]
     for path, key, value in cases:
         d = copy.deepcopy(smoke_dict)

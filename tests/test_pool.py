@@ -24,6 +24,8 @@ SET = ROOT / "tests" / "data" / "pool-set"
 ADDED_SINCE_SET: dict[str, object] = {
     "queries.tail_fraction": 0.0,
     "reward_model.ending": "absorbing",
+    "baseline.tail_fraction": 0.0,
+    "scratch.tail_fraction": 0.0,
 }
 
 

@@ -78,6 +78,7 @@ def train_from_scratch(
         episode_uniform=params.queries.episode_uniform,
         candidates=schedule.online.candidates,
         selection=schedule.online.selection,
+        tail_fraction=schedule.tail_fraction,
     )
     learner.query(first, schedule.initial_queries, rng)
     learner.fit(rng, params.reward_model.epochs, normalize=True, step=0)
