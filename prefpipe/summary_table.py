@@ -16,16 +16,28 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-TASK_COLUMNS: dict[str, tuple[tuple[str, str, float, str], ...]] = {
-    # task: (column title, metrics key, scale, format)
-    "lunar": (("LunarLander right of pad (%)", "metric", 1.0, "{:.1f}"),
-              ("landed (%)", "success_mean", 100.0, "{:.0f}")),
-    "hopper": (("Hopper torso height (m)", "metric", 1.0, "{:.3f}"),
-               ("falls (%)", "crash_mean", 100.0, "{:.0f}")),
-    "social_nav": (("social nav SFM intensity", "metric", 1.0, "{:.3f}"),
-                   ("success (%)", "success_mean", 100.0, "{:.0f}")),
-}  # fmt: skip
-"""The columns of each task: its preference metric and the ending that says the task is done."""
+from prefpipe.tasks import get_task
+
+
+def task_columns(name: str) -> tuple[tuple[str, str, float, str], ...]:
+    """(title, metrics key, scale, format) of a task's two columns: its preference metric and
+    its first declared outcome (:attr:`prefpipe.tasks.Task.outcomes`), both named by the task."""
+    task = get_task(name)
+    unit = f" ({task.metric_unit})" if task.metric_unit else ""
+    cols = [
+        (
+            f"{name}: {task.metric_name}{unit}",
+            "metric",
+            1.0,
+            _METRIC_FORMAT.get(task.metric_unit, "{:.3f}"),
+        )
+    ]
+    for key, label in list(task.outcomes.items())[:1]:
+        cols.append((f"{label} (%)", f"{key}_mean", 100.0, "{:.0f}"))
+    return tuple(cols)
+
+
+_METRIC_FORMAT = {"%": "{:.1f}", "m": "{:.3f}"}
 
 
 def _mean(files: Sequence[Path], key: str) -> float | None:
@@ -44,18 +56,19 @@ def summary_table(result_set: Path) -> str:
     """Rows pi_beta and each Omega_H of the set's params, a column pair per task it ran."""
     params = yaml.safe_load((result_set / "params.yaml").read_text())
     seeds, omegas = params["seeds"], params["omegas"]
-    tasks = [t for t in TASK_COLUMNS if t in params["tasks"]]
+    tasks = list(params["tasks"])
+    columns = {t: task_columns(t) for t in tasks}
     m = result_set / "metrics"
     # (row name, stage, item infix): pi_beta's items are <task>-<seed>, Omega's <task>-<w>-<seed>
     rows = [("π<sub>β</sub>", "evaluate_baseline", "")]
     rows += [(f"Ω<sub>H</sub> = {w:g}", "evaluate", f"-{float(w)}") for w in omegas]
-    head = ["policy", *[title for t in tasks for title, *_ in TASK_COLUMNS[t]]]
+    head = ["policy", *[title for t in tasks for title, *_ in columns[t]]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, stage, infix in rows:
         cells = [name]
         for t in tasks:
             files = [m / stage / f"{t}{infix}-{s}.json" for s in seeds]
-            for _, key, scale, fmt in TASK_COLUMNS[t]:
+            for _, key, scale, fmt in columns[t]:
                 v = _mean(files, key)
                 cells.append("—" if v is None else fmt.format(scale * v))
         lines.append("| " + " | ".join(cells) + " |")

@@ -33,7 +33,7 @@ def test_means_over_the_sets_seeds_and_a_dash_for_a_missing_item(tmp_path: Path)
         d.mkdir(parents=True, exist_ok=True)
         (d / f"{name}.json").write_text(json.dumps({"metric": metric, "success_mean": success}))
     rows = summary_table(tmp_path).splitlines()
-    assert rows[0] == "| policy | LunarLander right of pad (%) | landed (%) |"
+    assert rows[0] == "| policy | lunar: airborne steps right of the pad (%) | landed (%) |"
     assert rows[2] == "| π<sub>β</sub> | 45.0 | 75 |"
     assert rows[3] == "| Ω<sub>H</sub> = 0 | 15.0 | 50 |"
     assert rows[4] == "| Ω<sub>H</sub> = 1 | — | — |"
