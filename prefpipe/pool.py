@@ -1,6 +1,6 @@
 """Pool the items of several runs into one result set, and build its report (``prefpipe pool``).
 
-DVC's cache stays on the machine that ran a stage, and one session runs a few seeds: five
+DVC's cache stays on the machine that ran a stage, and one run on 2 cores covers a few seeds: five
 seeds of a task may come from two runs, on two machines. A *result set* is a folder:
 ``params.yaml``, ``metrics/<stage>/<item>.json``, ``plots/<stage>/<item>.tsv``, optionally
 the first seed's ``media/<stage>/<item>.{png,mp4}`` (those the report shows), and the report

@@ -1,6 +1,6 @@
 """`prefpipe pool`: several runs' items as one result set, with its report (not a DVC stage).
 
-DVC's cache does not leave the machine it ran on; seeds run in other sessions or on other
+DVC's cache does not leave the machine it ran on; seeds run in other runs or on other
 machines come together here, from their committed metrics and curves.
 """
 

@@ -1,5 +1,5 @@
 """A Slurm job lost mid-item, through submitit's local executor (moved out of make test: it
-failed in both make test runs of one session under -n 2, its canceller never finding the job,
+failed in both make test runs of one day's runs under -n 2, its canceller never finding the job,
 and passed in each run alone; the real-Slurm case is in tests/cluster/test_slurm.py)."""
 
 from __future__ import annotations
